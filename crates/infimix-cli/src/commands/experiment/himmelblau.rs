@@ -3,8 +3,9 @@
 
 use crate::commands::Context;
 use crate::plot::{self, Band, Panel, TraceFigure, colour};
+use crate::report::Report;
 use crate::{io, progress};
-use anyhow::Result;
+use anyhow::{Context as _, Result, bail};
 use clap::Parser;
 use infimix::linalg::euclidean as dist;
 use infimix::problems::Problem;
@@ -12,7 +13,6 @@ use infimix::problems::himmelblau::{Himmelblau, HimmelblauVariant};
 use infimix::search::ask_tell::{AskTell, Solution};
 use infimix::search::dp_reps::{DpReps, DpRepsParams};
 use infimix::search::dp_reps_thesis::{DpRepsThesis, DpRepsThesisParams};
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -23,9 +23,26 @@ pub struct ThesisArgs {
     /// Seeds per alpha_0 (and for dp-reps) in the summary.
     #[arg(long, default_value_t = 20)]
     pub seeds: u64,
+    /// Iterations of each thesis run (the thesis: 100).
+    #[arg(long, default_value_t = 100)]
+    pub iterations: usize,
+    /// Samples per iteration of each thesis run (the thesis: 500).
+    #[arg(long, default_value_t = 500)]
+    pub samples: usize,
+    /// Gibbs sweeps per iteration of each thesis run (the thesis: 150).
+    #[arg(long, default_value_t = 150)]
+    pub sweeps: usize,
+    /// Evaluation budget of each dp-reps run (the CEC 2013 budget for Himmelblau).
+    #[arg(long, default_value_t = 50_000)]
+    pub budget: usize,
     /// Output directory.
     #[arg(long, default_value = "out/himmelblau-thesis")]
     pub out: PathBuf,
+    /// Continue after a crash or a kill: the runs already saved in
+    /// OUT/checkpoint.json (written after every run) are not run again, and the
+    /// results are those of an uninterrupted experiment.
+    #[arg(long)]
+    pub resume: bool,
 }
 
 /// Arguments of `infimix experiment himmelblau`.
@@ -61,17 +78,21 @@ fn found(optima: &[Vec<f64>], sols: &[Solution], radius: f64, min_reward: f64) -
 
 /// One run of the thesis protocol: per-iteration mean reward and components, and
 /// the final sub-policy means.
+#[derive(Debug, Clone, Serialize, Deserialize)]
 struct ThesisRun {
     mean_reward: Vec<f64>,
     components: Vec<f64>,
     solutions: Vec<Solution>,
 }
 
-fn thesis_run(alpha_0: f64, seed: u64) -> Result<ThesisRun> {
+fn thesis_run(args: &ThesisArgs, alpha_0: f64, seed: u64) -> Result<ThesisRun> {
     let p = Himmelblau::new();
     let params = DpRepsThesisParams {
         alpha_0,
         seed,
+        iterations: args.iterations,
+        samples: args.samples,
+        sweeps: args.sweeps,
         ..Default::default()
     };
     let mut a = DpRepsThesis::new(params, p.bounds().clone())?;
@@ -88,6 +109,21 @@ fn thesis_run(alpha_0: f64, seed: u64) -> Result<ThesisRun> {
         components,
         solutions: a.solutions(),
     })
+}
+
+/// A run of `experiment himmelblau-thesis`: the thesis's algorithm at one
+/// alpha_0, or dp-reps.
+#[derive(Debug, Clone, Copy)]
+enum ThesisJob {
+    Thesis { alpha_0: f64, seed: u64 },
+    DpReps { seed: u64 },
+}
+
+/// The result of a [`ThesisJob`].
+#[derive(Debug, Clone, Serialize, Deserialize)]
+enum ThesisJobRun {
+    Thesis(ThesisRun),
+    DpReps(DpRun),
 }
 
 fn quantiles(runs: &[Vec<f64>]) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
@@ -115,40 +151,93 @@ struct ThesisSummary {
     mean_zeros_found: f64,
 }
 
+/// The alpha_0 of the thesis's runs (sections 6.3.1 to 6.3.3).
+const THESIS_ALPHAS: [f64; 3] = [10.0, 15.0, 11.0];
+
 /// `infimix experiment himmelblau-thesis`.
 pub fn run_thesis(ctx: &Context, args: ThesisArgs) -> Result<()> {
-    std::fs::create_dir_all(&args.out)?;
+    if args.seeds == 0 {
+        bail!("--seeds must be at least 1");
+    }
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create the output directory {}", args.out.display()))?;
     let zeros = Himmelblau::new().known_optima().unwrap_or_default();
-    let alphas = [10.0, 15.0, 11.0];
-    let jobs: Vec<(f64, u64)> = alphas
+    let alphas = THESIS_ALPHAS;
+    let n = args.seeds as usize;
+    // Every alpha_0's seeds, then dp-reps's.
+    let jobs: Vec<ThesisJob> = alphas
         .iter()
-        .flat_map(|&a| (0..args.seeds).map(move |s| (a, s)))
+        .flat_map(|&alpha_0| (0..args.seeds).map(move |seed| ThesisJob::Thesis { alpha_0, seed }))
+        .chain((0..args.seeds).map(|seed| ThesisJob::DpReps { seed }))
         .collect();
-    let bar = progress::bar(jobs.len() as u64, "thesis runs", ctx.quiet);
-    let runs: Vec<ThesisRun> = jobs
-        .par_iter()
-        .map(|&(a, s)| {
-            let r = thesis_run(a, s);
-            bar.inc(1);
-            r
-        })
-        .collect::<Result<_>>()?;
+    let bar = progress::bar(jobs.len() as u64, "runs", ctx.quiet);
+    let key = serde_json::json!({
+        "seeds": args.seeds,
+        "iterations": args.iterations,
+        "samples": args.samples,
+        "sweeps": args.sweeps,
+        "budget": args.budget,
+    });
+    let all = super::run_resumable(
+        &args.out.join("checkpoint.json"),
+        args.resume,
+        "experiment himmelblau-thesis",
+        key,
+        &jobs,
+        &bar,
+        |job| match *job {
+            ThesisJob::Thesis { alpha_0, seed } => {
+                thesis_run(&args, alpha_0, seed).map(ThesisJobRun::Thesis)
+            }
+            ThesisJob::DpReps { seed } => {
+                dp_run(&Himmelblau::new(), seed, args.budget).map(ThesisJobRun::DpReps)
+            }
+        },
+    )?;
     bar.finish_and_clear();
+    let (mut runs, mut dp) = (Vec::new(), Vec::new());
+    for r in all {
+        match r {
+            ThesisJobRun::Thesis(t) => runs.push(t),
+            ThesisJobRun::DpReps(d) => dp.push(d),
+        }
+    }
+    let command = format!(
+        "infimix experiment himmelblau-thesis --seeds {} --iterations {} --samples {} --sweeps {} --budget {}",
+        args.seeds, args.iterations, args.samples, args.sweeps, args.budget
+    );
+    let protocol = format!(
+        "Protocol: {} iterations of {} samples, one global REPS dual with epsilon = 0.1, {} uncollapsed \
+Gibbs sweeps per iteration with the REPS weights in the component posteriors only, prior NIW(0, 4.5, I, 3), \
+fixed alpha_0 (the thesis: 100 iterations, 500 samples, 150 sweeps). dp-reps: default hyperparameters, \
+{} evaluations per run. Seeds 0 to {}.",
+        args.iterations,
+        args.samples,
+        args.sweeps,
+        args.budget,
+        args.seeds - 1
+    );
     let mut md = String::new();
     writeln!(
         md,
         "# The thesis's infinite-mixture REPS on Himmelblau (sections 5.2, 6.3)\n"
     )?;
-    writeln!(
-        md,
-        "Protocol: 100 iterations of 500 samples, one global REPS dual with epsilon = 0.1, 150 uncollapsed \
-Gibbs sweeps per iteration with the REPS weights in the component posteriors only, prior NIW(0, 4.5, I, 3), \
-fixed alpha_0. Command: `infimix experiment himmelblau-thesis --seeds {}`.\n",
-        args.seeds
-    )?;
+    writeln!(md, "{protocol} Command: `{command}`.\n")?;
     let mut summaries = Vec::new();
+    let mut report = Report::new("The thesis's infinite-mixture REPS on Himmelblau");
+    report.key_values(&[
+        ("seeds per alpha_0", format!("0 .. {}", args.seeds - 1)),
+        ("alpha_0", format!("{alphas:?}")),
+        ("iterations", args.iterations.to_string()),
+        ("samples per iteration", args.samples.to_string()),
+        ("Gibbs sweeps per iteration", args.sweeps.to_string()),
+        ("dp-reps budget per run", args.budget.to_string()),
+    ]);
+    report.paragraph(&protocol);
+    report.code(&command);
+    let mut csv_rows = Vec::new();
     for (ai, &alpha) in alphas.iter().enumerate() {
-        let mine = &runs[ai * args.seeds as usize..(ai + 1) * args.seeds as usize];
+        let mine = &runs[ai * n..(ai + 1) * n];
         let rewards: Vec<Vec<f64>> = mine.iter().map(|r| r.mean_reward.clone()).collect();
         let comps: Vec<Vec<f64>> = mine.iter().map(|r| r.components.clone()).collect();
         let (m1, a1, b1) = quantiles(&rewards);
@@ -199,39 +288,57 @@ fixed alpha_0. Command: `infimix experiment himmelblau-thesis --seeds {}`.\n",
             md,
             "| zero | nearest sub-policy mean | distance |\n|---|---|---|"
         )?;
+        let mut table = Vec::new();
         for z in &zeros {
             let near = mine[0]
                 .solutions
                 .iter()
                 .min_by(|a, b| dist(&a.x, z).total_cmp(&dist(&b.x, z)));
-            match near {
-                Some(s) => writeln!(
-                    md,
-                    "| ({:.4}, {:.4}) | ({:.4}, {:.4}) | {:.3} |",
-                    z[0],
-                    z[1],
-                    s.x[0],
-                    s.x[1],
-                    dist(&s.x, z)
-                )?,
-                None => writeln!(md, "| ({:.4}, {:.4}) | none | |", z[0], z[1])?,
-            }
+            let zero = format!("({:.4}, {:.4})", z[0], z[1]);
+            let row = match near {
+                Some(s) => vec![
+                    zero,
+                    format!("({:.4}, {:.4})", s.x[0], s.x[1]),
+                    format!("{:.3}", dist(&s.x, z)),
+                ],
+                None => vec![zero, "none".into(), String::new()],
+            };
+            writeln!(md, "| {} | {} | {} |", row[0], row[1], row[2])?;
+            table.push(row);
         }
         let mut hist = [0usize; 5];
-        for r in mine {
-            hist[found(&zeros, &r.solutions, 0.1, f64::NEG_INFINITY)] += 1;
+        for (seed, r) in mine.iter().enumerate() {
+            let k = found(&zeros, &r.solutions, 0.1, f64::NEG_INFINITY);
+            hist[k] += 1;
+            csv_rows.push(csv_row(
+                &format!("dp-reps-thesis, alpha_0 = {alpha}"),
+                seed,
+                k,
+                r,
+            ));
         }
-        let mean = hist
-            .iter()
-            .enumerate()
-            .map(|(k, c)| (k * c) as f64)
-            .sum::<f64>()
-            / args.seeds as f64;
+        let mean = mean_found(&hist, args.seeds);
         writeln!(
             md,
             "\nOver {} seeds, zeros found within 0.1 (runs with 0/1/2/3/4): {hist:?}, mean {mean:.2}.\n",
             args.seeds
         )?;
+        report.heading(&format!("alpha_0 = {alpha}"));
+        report.figure(
+            &format!(
+                "Average reward and mixture components per iteration: median and quartiles over {} seeds.",
+                args.seeds
+            ),
+            &fig,
+        )?;
+        report.paragraph(
+            "Final sub-policy means of seed 0 (weight >= 5%), against the zeros (like Tables 6.2 to 6.4):",
+        );
+        report.table(&["zero", "nearest sub-policy mean", "distance"], &table);
+        report.paragraph(&format!(
+            "Over {} seeds, zeros found within 0.1 (runs with 0/1/2/3/4): {hist:?}, mean {mean:.2}.",
+            args.seeds
+        ));
         summaries.push(ThesisSummary {
             alpha_0: alpha,
             seeds: args.seeds,
@@ -240,20 +347,20 @@ fixed alpha_0. Command: `infimix experiment himmelblau-thesis --seeds {}`.\n",
         });
     }
     // dp-reps on the same problem and seeds, for comparison.
-    let dp: Vec<DpRun> = (0..args.seeds)
-        .into_par_iter()
-        .map(|s| dp_run(&Himmelblau::new(), s, 50_000))
-        .collect::<Result<_>>()?;
     let mut hist = [0usize; 5];
     for r in &dp {
         hist[r.found] += 1;
+        csv_rows.push(vec![
+            "dp-reps".into(),
+            r.seed.to_string(),
+            r.found.to_string(),
+            String::new(),
+            String::new(),
+            r.solutions.to_string(),
+            r.evaluations.to_string(),
+        ]);
     }
-    let mean = hist
-        .iter()
-        .enumerate()
-        .map(|(k, c)| (k * c) as f64)
-        .sum::<f64>()
-        / args.seeds as f64;
+    let mean = mean_found(&hist, args.seeds);
     writeln!(md, "## dp-reps (infimix's default) on the same seeds\n")?;
     writeln!(
         md,
@@ -263,18 +370,77 @@ fixed alpha_0. Command: `infimix experiment himmelblau-thesis --seeds {}`.\n",
         md,
         "| algorithm | runs with 0 / 1 / 2 / 3 / 4 zeros | mean zeros found |\n|---|---|---|"
     )?;
+    let mut rows = Vec::new();
     for s in &summaries {
-        writeln!(
-            md,
-            "| dp-reps-thesis, alpha_0 = {} | {:?} | {:.2} |",
-            s.alpha_0, s.zeros_found_histogram, s.mean_zeros_found
-        )?;
+        let row = vec![
+            format!("dp-reps-thesis, alpha_0 = {}", s.alpha_0),
+            format!("{:?}", s.zeros_found_histogram),
+            format!("{:.2}", s.mean_zeros_found),
+        ];
+        writeln!(md, "| {} | {} | {} |", row[0], row[1], row[2])?;
+        rows.push(row);
     }
     writeln!(md, "| dp-reps | {hist:?} | {mean:.2} |")?;
+    rows.push(vec![
+        "dp-reps".into(),
+        format!("{hist:?}"),
+        format!("{mean:.2}"),
+    ]);
+    report.heading("dp-reps (infimix's default) on the same seeds");
+    report.paragraph(
+        "Zeros found: the thesis's runs within 0.1 by a sub-policy mean; dp-reps's by a reported \
+solution within 0.1 with |f| <= 1e-4.",
+    );
+    report.table(
+        &[
+            "algorithm",
+            "runs with 0 / 1 / 2 / 3 / 4 zeros",
+            "mean zeros found",
+        ],
+        &rows,
+    );
     io::write_bytes(&args.out.join("summary.md"), md.as_bytes())?;
     io::write_json(&args.out.join("summary.json"), &summaries)?;
+    io::write_csv(
+        &args.out.join("runs.csv"),
+        &[
+            "algorithm",
+            "seed",
+            "zeros_found",
+            "final_mean_reward",
+            "final_components",
+            "solutions",
+            "evaluations",
+        ],
+        &csv_rows,
+    )?;
+    report.write(&args.out.join("report.html"))?;
     print!("{md}");
     Ok(())
+}
+
+/// The mean number of zeros found, from the histogram over `seeds` runs.
+fn mean_found(hist: &[usize; 5], seeds: u64) -> f64 {
+    hist.iter()
+        .enumerate()
+        .map(|(k, c)| (k * c) as f64)
+        .sum::<f64>()
+        / seeds as f64
+}
+
+/// A row of runs.csv for a thesis run.
+fn csv_row(algorithm: &str, seed: usize, found: usize, r: &ThesisRun) -> Vec<String> {
+    vec![
+        algorithm.to_string(),
+        seed.to_string(),
+        found.to_string(),
+        r.mean_reward
+            .last()
+            .map_or(String::new(), |v| format!("{v:.6}")),
+        r.components.last().map_or(String::new(), |v| v.to_string()),
+        r.solutions.len().to_string(),
+        String::new(),
+    ]
 }
 
 /// One dp-reps run scored against the known optima.
@@ -340,57 +506,27 @@ pub fn run_dp(ctx: &Context, args: DpArgs) -> Result<()> {
     std::fs::create_dir_all(&args.out)?;
     let n = args.seeds;
     let bar = progress::bar(2 * n, "runs", ctx.quiet);
+    // Himmelblau's seeds, then the variants'.
     let jobs: Vec<(bool, u64)> = (0..n)
         .map(|s| (false, s))
         .chain((0..n).map(|s| (true, s)))
         .collect();
-    // Progress: every finished run is saved, so that --resume skips it.
-    let ck_path = args.out.join("checkpoint.json");
-    let key = serde_json::json!({ "seeds": n, "budget": args.budget });
-    let ck = crate::state_file::RunsCheckpoint::<(bool, DpRun)>::open(
-        &ck_path,
+    let runs: Vec<DpRun> = super::run_resumable(
+        &args.out.join("checkpoint.json"),
         args.resume,
         "experiment himmelblau",
-        key,
-    )?;
-    let is_done = |done: &[(bool, DpRun)], v: bool, s: u64| {
-        done.iter().any(|(dv, r)| *dv == v && r.seed == s)
-    };
-    let todo: Vec<(bool, u64)> = jobs
-        .iter()
-        .copied()
-        .filter(|&(v, s)| !is_done(&ck.done, v, s))
-        .collect();
-    bar.set_position((jobs.len() - todo.len()) as u64);
-    let ck = std::sync::Mutex::new(ck);
-    todo.par_iter()
-        .try_for_each(|&(variant, s)| -> Result<()> {
-            let r = if variant {
+        serde_json::json!({ "seeds": n, "budget": args.budget }),
+        &jobs,
+        &bar,
+        |&(variant, s)| {
+            if variant {
                 dp_run(&HimmelblauVariant::from_seed(s), s, args.budget)
             } else {
                 dp_run(&Himmelblau::new(), s, args.budget)
-            }?;
-            let mut ck = ck.lock().map_err(|_| anyhow::anyhow!("a run panicked"))?;
-            ck.done.push((variant, r));
-            ck.save(&ck_path)?;
-            bar.inc(1);
-            Ok(())
-        })?;
+            }
+        },
+    )?;
     bar.finish_and_clear();
-    let done = ck
-        .into_inner()
-        .map_err(|_| anyhow::anyhow!("a run panicked"))?
-        .done;
-    // The uninterrupted order: Himmelblau's seeds, then the variants'.
-    let runs: Vec<DpRun> = jobs
-        .iter()
-        .map(|&(v, s)| {
-            done.iter()
-                .find(|(dv, r)| *dv == v && r.seed == s)
-                .map(|(_, r)| r.clone())
-                .ok_or_else(|| anyhow::anyhow!("run of seed {s} is missing"))
-        })
-        .collect::<Result<_>>()?;
     let mut md = String::new();
     writeln!(md, "# dp-reps on Himmelblau: every zero, every seed\n")?;
     writeln!(
@@ -436,7 +572,6 @@ pub fn run_dp(ctx: &Context, args: DpArgs) -> Result<()> {
 /// Writes OUT/report.html (self-contained) and OUT/evaluations.png: per run,
 /// sorted, the evaluations dp-reps needed to report all four zeros.
 fn write_dp_report(args: &DpArgs, runs: &[DpRun]) -> Result<()> {
-    use crate::report::Report;
     let n = args.seeds as usize;
     let sorted = |part: &[DpRun]| -> Vec<f64> {
         let mut v: Vec<f64> = part
