@@ -233,12 +233,9 @@ pub fn init_config(args: &InitArgs) -> Result<(RunConfig, Bounds)> {
 
 /// Builds a fresh session for an effective configuration.
 pub fn new_session(config: &RunConfig, bounds: &Bounds) -> Result<Session> {
-    let algo = config
-        .algorithm_params()
-        .build(bounds.clone())
-        .with_context(|| format!("algorithm {}", config.algorithm.name()))?;
-    let options = config.run_options(DEFAULT_BUDGET);
-    Ok(Session::new(algo, options)?)
+    config
+        .new_session(bounds.clone())
+        .with_context(|| format!("algorithm {}", config.algorithm.name()))
 }
 
 pub fn run_init(_ctx: &Context, args: InitArgs) -> Result<()> {

@@ -34,7 +34,7 @@
 use crate::error::{Error, Result};
 use crate::problems::Bounds;
 use crate::search::driver::RunOptions;
-use crate::search::state::AlgorithmParams;
+use crate::search::state::{AlgorithmParams, Session};
 use serde::{Deserialize, Serialize};
 
 /// The default budget of a run that names no problem.
@@ -151,6 +151,15 @@ impl RunConfig {
     /// The budget, with `default` when none is set.
     pub fn budget_or(&self, default: usize) -> usize {
         self.budget.unwrap_or(default)
+    }
+
+    /// A new ask/tell run of this configuration on `bounds`: the algorithm built
+    /// from [`RunConfig::algorithm_params`], under [`RunConfig::run_options`] with
+    /// [`DEFAULT_BUDGET`] when no budget is set (as `infimix init` and the Python
+    /// `infimix.Optimizer` start a run).
+    pub fn new_session(&self, bounds: Bounds) -> Result<Session> {
+        let algo = self.algorithm_params().build(bounds)?;
+        Session::new(algo, self.run_options(DEFAULT_BUDGET))
     }
 
     /// The driver's options for this run, with `default_budget` when no budget is set.

@@ -1,0 +1,23 @@
+"""infimix: find every good solution, not one.
+
+- :class:`DirichletProcessGaussianMixture`, a scikit-learn estimator: a
+  Dirichlet-process mixture of Gaussians fitted by collapsed Gibbs sampling with
+  split-merge moves or by variational inference, with sample weights.
+- :class:`Optimizer`, an ask/tell optimizer (pycma's shape) running infimix's
+  policy-search algorithms, ``dp-reps`` by default, which finds and keeps every
+  optimum of a multimodal objective.
+
+The numerical work is done in Rust (the ``infimix`` crate) by ``infimix._core``.
+"""
+
+from ._core import __version__, algorithms
+from .mixture import DirichletProcessGaussianMixture
+from .optimizer import OptimizeResult, Optimizer
+
+__all__ = [
+    "DirichletProcessGaussianMixture",
+    "OptimizeResult",
+    "Optimizer",
+    "__version__",
+    "algorithms",
+]

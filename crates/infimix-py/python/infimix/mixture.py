@@ -1,0 +1,327 @@
+"""A Dirichlet-process mixture of Gaussians as a scikit-learn estimator."""
+
+import numbers
+import warnings
+
+import numpy as np
+from scipy.special import logsumexp
+from sklearn.base import BaseEstimator, DensityMixin
+from sklearn.exceptions import ConvergenceWarning
+from sklearn.utils import check_random_state
+from sklearn.utils.validation import _check_sample_weight, check_is_fitted, validate_data
+
+from . import _core
+
+#: The default ``max_iter`` of each method: Gibbs sweeps, VI iterations.
+DEFAULT_MAX_ITER = {"gibbs": 100, "vi": 200}
+
+
+class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
+    """Dirichlet-process mixture of Gaussians with a Normal-inverse-Wishart prior.
+
+    The number of components is inferred from the data. Two inference methods:
+    collapsed Gibbs sampling with split-merge moves (``method="gibbs"``, Neal
+    2000 algorithm 3, Jain and Neal 2004), which returns the visited partition
+    of highest joint density, and truncated variational inference
+    (``method="vi"``, Blei and Jordan 2006) with merge moves. Both take sample
+    weights: a weight is a multiplicity (weight 2 counts as a duplicated row,
+    weight 0 leaves the row out of the fit).
+
+    Parameters are named as in :class:`sklearn.mixture.BayesianGaussianMixture`
+    where they mean the same.
+
+    Parameters
+    ----------
+    method : {"gibbs", "vi"}, default="gibbs"
+        The inference method.
+    n_components : int, default=20
+        VI only: the truncation level, the most components the fit can use
+        (keep it well above the number of clusters you expect). Gibbs sampling
+        needs no bound.
+    max_iter : int or None, default=None
+        Gibbs: the number of sweeps (default 100). VI: the most iterations
+        (default 200).
+    tol : float, default=1e-6
+        VI only: stop when the relative change of the lower bound is at most
+        ``tol`` (and no merge move improves it).
+    weight_concentration_prior : float or None, default=None
+        The concentration alpha of the Dirichlet process (> 0; larger values
+        favour more components). None: alpha is learned under the Gamma prior
+        ``alpha_prior``.
+    alpha_prior : (float, float), default=(1.0, 1.0)
+        The (shape, rate) of the Gamma prior on alpha when
+        ``weight_concentration_prior`` is None (resampled every sweep by
+        Escobar and West's method for Gibbs, updated variationally for VI),
+        started at its mean shape / rate.
+    mean_prior : array-like of shape (n_features,) or None, default=None
+        mu_0, the prior mean of the component means. None: the (weighted) data
+        mean.
+    mean_precision_prior : float or None, default=None
+        kappa_0 (> 0): how strongly the component means are drawn to
+        ``mean_prior``. None: 0.01 (means may lie anywhere within about ten
+        cluster widths of the data mean).
+    degrees_of_freedom_prior : float or None, default=None
+        nu_0 (> n_features - 1) of the inverse-Wishart prior on the
+        covariances. None: n_features + 2, the smallest integer for which the
+        prior mean of a covariance exists.
+    covariance_prior : float, array-like of shape (n_features,) or (n_features, n_features), or None, default=None
+        Psi_0, the scale matrix of the inverse-Wishart prior (a float means
+        that multiple of the identity, a vector that diagonal). None:
+        diag(data variance) / 16, so a priori a component's standard deviation
+        is a quarter of the data's in each coordinate: works on unscaled data.
+    random_state : int, RandomState instance or None, default=None
+        The seed of the sampler (the generator is ChaCha8, seeded with this
+        integer; the same seed gives the same fit, as the Rust library and the
+        ``infimix cluster`` command give with ``--seed``).
+    sampler : {"collapsed", "uncollapsed"}, default="collapsed"
+        Gibbs only: integrate the component parameters out (Neal's algorithm
+        3), or sample them every sweep as the thesis's Algorithm 1 does.
+    split_merge : bool, default=True
+        Gibbs only: make split-merge proposals after every sweep.
+    estimate : {"max_joint", "last"}, default="max_joint"
+        Gibbs only: report the visited state of highest joint density (a MAP
+        partition) or the last one.
+    prune_fraction : float, default=1e-3
+        VI only: components with less than this fraction of the total weight
+        are left out of the fitted mixture.
+    merge_trials : int, default=10
+        VI only: merge proposals per round (0: plain coordinate ascent).
+
+    Attributes
+    ----------
+    weights_ : ndarray of shape (n_components_,)
+        The weights of the occupied components, largest first, summing to 1.
+    means_ : ndarray of shape (n_components_, n_features)
+        The component means.
+    covariances_ : ndarray of shape (n_components_, n_features, n_features)
+        The component covariances.
+    n_components_ : int
+        The number of occupied components.
+    labels_ : ndarray of shape (n_samples,)
+        The component of each training row in the fitted partition (what
+        :meth:`fit_predict` returns).
+    converged_ : bool or None
+        VI: whether the stopping rule was met before ``max_iter``. Gibbs: None
+        (a Gibbs chain has no stopping rule; it runs ``max_iter`` sweeps).
+    n_iter_ : int
+        Sweeps (Gibbs) or iterations (VI) run.
+    lower_bound_ : float or None
+        VI: the final evidence lower bound. Gibbs: None.
+    log_joint_ : float or None
+        Gibbs: ln p(z, x | alpha) of the reported state. VI: None.
+    alpha_ : float
+        The concentration alpha of the reported state (Gibbs) or its
+        posterior mean (VI).
+    n_features_in_ : int
+        The number of features seen during fit.
+    """
+
+    def __init__(
+        self,
+        method="gibbs",
+        *,
+        n_components=20,
+        max_iter=None,
+        tol=1e-6,
+        weight_concentration_prior=None,
+        alpha_prior=(1.0, 1.0),
+        mean_prior=None,
+        mean_precision_prior=None,
+        degrees_of_freedom_prior=None,
+        covariance_prior=None,
+        random_state=None,
+        sampler="collapsed",
+        split_merge=True,
+        estimate="max_joint",
+        prune_fraction=1e-3,
+        merge_trials=10,
+    ):
+        self.method = method
+        self.n_components = n_components
+        self.max_iter = max_iter
+        self.tol = tol
+        self.weight_concentration_prior = weight_concentration_prior
+        self.alpha_prior = alpha_prior
+        self.mean_prior = mean_prior
+        self.mean_precision_prior = mean_precision_prior
+        self.degrees_of_freedom_prior = degrees_of_freedom_prior
+        self.covariance_prior = covariance_prior
+        self.random_state = random_state
+        self.sampler = sampler
+        self.split_merge = split_merge
+        self.estimate = estimate
+        self.prune_fraction = prune_fraction
+        self.merge_trials = merge_trials
+
+    # -- fitting ------------------------------------------------------------
+
+    def fit(self, X, y=None, sample_weight=None):
+        """Fit the mixture to the rows of X.
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, n_features)
+        y : ignored
+        sample_weight : array-like of shape (n_samples,) or None
+            Non-negative multiplicities, not all zero. None: weight 1 each.
+
+        Returns
+        -------
+        self
+        """
+        self._fit(X, sample_weight)
+        return self
+
+    def fit_predict(self, X, y=None, sample_weight=None):
+        """Fit the mixture and return the component of each row in the fitted
+        partition (``labels_``). :meth:`predict` on the same rows assigns each
+        to its most probable component of the fitted mixture, which agrees
+        except, rarely, at component borders."""
+        self._fit(X, sample_weight)
+        return self.labels_
+
+    def _fit(self, X, sample_weight):
+        X = validate_data(self, X, dtype=np.float64, order="C", ensure_min_samples=1)
+        n, d = X.shape
+        if self.method not in DEFAULT_MAX_ITER:
+            raise ValueError(f"method={self.method!r}; choose 'gibbs' or 'vi'")
+        if sample_weight is not None:
+            sample_weight = np.ascontiguousarray(
+                _check_sample_weight(sample_weight, X, dtype=np.float64, ensure_non_negative=True)
+            )
+        max_iter = DEFAULT_MAX_ITER[self.method] if self.max_iter is None else self.max_iter
+        alpha = self.weight_concentration_prior
+        result = _core.fit_mixture(
+            X,
+            sample_weight,
+            method=self.method,
+            seed=self._seed(),
+            max_iter=_count("max_iter", max_iter),
+            tol=float(self.tol),
+            n_components=_count("n_components", self.n_components),
+            alpha=None if alpha is None else float(alpha),
+            alpha_prior=_pair("alpha_prior", self.alpha_prior),
+            mean_prior=self._mean_prior(d),
+            mean_precision_prior=_optional_float(self.mean_precision_prior),
+            covariance_prior=self._covariance_prior(d),
+            degrees_of_freedom_prior=_optional_float(self.degrees_of_freedom_prior),
+            sampler=str(self.sampler),
+            split_merge=bool(self.split_merge),
+            estimate=str(self.estimate),
+            prune_fraction=float(self.prune_fraction),
+            merge_trials=_count("merge_trials", self.merge_trials, minimum=0),
+        )
+        # Components by decreasing weight (the library's order), equal weights
+        # (to rounding) by their means: the order then depends on the fitted
+        # model only, not on the chain's bookkeeping, so that integer weights
+        # and repeated rows that reach the same partition also number it alike.
+        weights, means = result["weights"], result["means"]
+        order = np.lexsort(tuple(means.T[::-1]) + (-np.round(weights, 12),))
+        rank = np.empty_like(order)
+        rank[order] = np.arange(len(order))
+        self.weights_ = weights[order]
+        self.means_ = means[order]
+        self.covariances_ = result["covariances"][order]
+        self.n_components_ = len(self.weights_)
+        self.labels_ = rank[result["labels"]].astype(np.intp)
+        self.converged_ = result["converged"]
+        self.n_iter_ = result["n_iter"]
+        self.lower_bound_ = result["lower_bound"]
+        self.log_joint_ = result["log_joint"]
+        self.alpha_ = result["alpha"]
+        if self.converged_ is False:
+            warnings.warn(
+                f"variational inference did not converge in {self.n_iter_} iterations; "
+                "raise max_iter or tol",
+                ConvergenceWarning,
+            )
+
+    def _seed(self):
+        rs = self.random_state
+        if isinstance(rs, numbers.Integral) and not isinstance(rs, bool):
+            if rs < 0 or rs >= 2**64:
+                raise ValueError(f"random_state={rs}; give an integer in [0, 2**64)")
+            return int(rs)
+        return int(check_random_state(rs).randint(0, 2**63 - 1, dtype=np.int64))
+
+    def _mean_prior(self, d):
+        if self.mean_prior is None:
+            return None
+        mu = np.asarray(self.mean_prior, dtype=np.float64).ravel()
+        if mu.shape != (d,):
+            raise ValueError(
+                f"mean_prior has {mu.size} entries but X has {d} features; give one per feature"
+            )
+        return [float(v) for v in mu]
+
+    def _covariance_prior(self, d):
+        if self.covariance_prior is None:
+            return None
+        c = np.asarray(self.covariance_prior, dtype=np.float64)
+        if c.ndim == 0:
+            c = float(c) * np.eye(d)
+        elif c.ndim == 1 and c.shape == (d,):
+            c = np.diag(c)
+        if c.shape != (d, d):
+            raise ValueError(
+                f"covariance_prior has shape {c.shape}; give a float, a vector of {d} "
+                f"variances or a ({d}, {d}) matrix"
+            )
+        return np.ascontiguousarray(c)
+
+    # -- using the fitted mixture -------------------------------------------
+
+    def _log_joint(self, X):
+        check_is_fitted(self)
+        X = validate_data(self, X, reset=False, dtype=np.float64, order="C")
+        return _core.mixture_log_joint(self.weights_, self.means_, self.covariances_, X)
+
+    def predict(self, X):
+        """The most probable component of each row of X."""
+        return np.argmax(self._log_joint(X), axis=1)
+
+    def predict_proba(self, X):
+        """p(k | x) for each row x of X and component k: shape (n_samples, n_components_)."""
+        lj = self._log_joint(X)
+        return np.exp(lj - logsumexp(lj, axis=1, keepdims=True))
+
+    def score_samples(self, X):
+        """ln p(x) of each row x of X under the fitted mixture."""
+        return logsumexp(self._log_joint(X), axis=1)
+
+    def score(self, X, y=None):
+        """The mean of ln p(x) over the rows of X."""
+        return float(np.mean(self.score_samples(X)))
+
+    def sample(self, n_samples=1):
+        """Draw n_samples points from the fitted mixture (seeded by random_state).
+
+        Returns
+        -------
+        X : ndarray of shape (n_samples, n_features)
+        y : ndarray of shape (n_samples,), the component of each point
+        """
+        check_is_fitted(self)
+        n = _count("n_samples", n_samples)
+        x, k = _core.mixture_sample(
+            self.weights_, self.means_, self.covariances_, n, self._seed()
+        )
+        return x, k.astype(np.intp)
+
+
+def _count(name, value, minimum=1):
+    if not isinstance(value, numbers.Integral) or isinstance(value, bool) or value < minimum:
+        raise ValueError(f"{name}={value!r}; give an integer >= {minimum}")
+    return int(value)
+
+
+def _pair(name, value):
+    try:
+        a, b = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}={value!r}; give a pair (shape, rate) of positive numbers") from None
+    return a, b
+
+
+def _optional_float(value):
+    return None if value is None else float(value)

@@ -1,0 +1,278 @@
+"""An ask/tell optimizer (pycma's shape) over infimix's policy-search algorithms."""
+
+import json
+import numbers
+import secrets
+
+import numpy as np
+
+from . import _core
+
+#: The search box of ``Optimizer(d)``: [-5, 5] in every coordinate (the BBOB
+#: and CEC convention).
+DEFAULT_BOX = (-5.0, 5.0)
+
+
+class OptimizeResult:
+    """The outcome of a run so far.
+
+    Attributes
+    ----------
+    x : ndarray of shape (m, d)
+        The solutions: the distinct modes of the search distribution, best
+        first (``dp-reps`` keeps one per optimum it found).
+    values : ndarray of shape (m,)
+        The algorithm's estimate of the objective at each solution (for
+        ``dp-reps``: the best value evaluated in that mode's neighbourhood), in
+        the caller's sign (minimised unless ``maximize=True``).
+    weights : ndarray of shape (m,)
+        Each mode's weight in the search distribution (summing to 1).
+    xbest : ndarray of shape (d,) or None
+        The best point evaluated so far.
+    fbest : float or None
+        Its objective value.
+    evaluations : int
+        Objective evaluations so far.
+    iterations : int
+        Completed iterations (tells).
+    stop : dict
+        Why the run stopped ({} while it goes on), as :meth:`Optimizer.stop`.
+    """
+
+    __slots__ = ("x", "values", "weights", "xbest", "fbest", "evaluations", "iterations", "stop")
+
+    def __init__(self, x, values, weights, xbest, fbest, evaluations, iterations, stop):
+        self.x = x
+        self.values = values
+        self.weights = weights
+        self.xbest = xbest
+        self.fbest = fbest
+        self.evaluations = evaluations
+        self.iterations = iterations
+        self.stop = stop
+
+    def __repr__(self):
+        return (
+            f"OptimizeResult({len(self.x)} solutions, fbest={self.fbest}, "
+            f"evaluations={self.evaluations}, stop={self.stop})"
+        )
+
+
+class Optimizer:
+    """Ask/tell optimizer that finds every optimum (pycma's ``ask``/``tell``/``stop``/``result``).
+
+    Parameters
+    ----------
+    bounds : int, array-like of shape (d, 2), or scipy.optimize.Bounds
+        The search box: ``d`` for [-5, 5]^d, one (lower, upper) pair per
+        coordinate, or a ``scipy.optimize.Bounds``.
+    algo : str, default="dp-reps"
+        ``dp-reps`` (infinite-mixture REPS, finds and keeps every optimum),
+        ``dp-reps-thesis``, ``reps`` (one Gaussian), ``hireps`` / ``hireps:K``,
+        ``ladips`` / ``ladips:K`` (see :func:`infimix.algorithms`).
+    budget : int or None, default=None
+        The most objective evaluations (None: 50 000).
+    seed : int or None, default=None
+        The seed; the same seed gives the same run. None: a random seed (read
+        it back from :attr:`seed` to repeat the run).
+    maximize : bool, default=False
+        Maximise the objective instead of minimising it.
+    max_iterations : int or None, default=None
+        The most iterations.
+    target : float or None, default=None
+        Stop once a value at least this good was evaluated.
+    full_budget : bool, default=False
+        Spend the whole budget even when the algorithm reports that it
+        converged.
+    **hyperparameters
+        The algorithm's hyperparameters by name, e.g. ``epsilon=1.0``
+        (the fields of its params type in the Rust library, as in an
+        ``infimix`` run file's ``[algorithm]`` table; an unknown name is an
+        error naming it).
+
+    Pickling an optimizer saves its complete state: the unpickled one asks the
+    same batches as the original would have (every algorithm except
+    ``dp-reps-thesis``, whose refitted mixture is restored up to the last bits).
+    """
+
+    def __init__(
+        self,
+        bounds,
+        algo="dp-reps",
+        budget=None,
+        seed=None,
+        maximize=False,
+        *,
+        max_iterations=None,
+        target=None,
+        full_budget=False,
+        **hyperparameters,
+    ):
+        lower, upper = _box(bounds)
+        _core.check_bounds(lower, upper)
+        if seed is None:
+            seed = secrets.randbits(63)
+        self.maximize = bool(maximize)
+        config = {
+            "seed": _integer("seed", seed, minimum=0),
+            "bounds": {"lower": lower, "upper": upper},
+            "full_budget": bool(full_budget),
+            "algorithm": hyperparameters,
+        }
+        if budget is not None:
+            config["budget"] = _integer("budget", budget, minimum=1)
+        if max_iterations is not None:
+            config["max_iterations"] = _integer("max_iterations", max_iterations, minimum=1)
+        if target is not None:
+            config["target"] = self._reward(float(target))
+        try:
+            text = json.dumps(config, default=_plain, allow_nan=False)
+        except (TypeError, ValueError) as e:
+            raise ValueError(f"hyperparameters: {e}; give numbers, strings, booleans or lists") from None
+        self._run = _core.AskTellRun(str(algo), text)
+
+    def _reward(self, value):
+        """The library maximises: the reward of an objective value."""
+        return value if self.maximize else -value
+
+    @property
+    def seed(self):
+        """The seed of the run."""
+        return self._run.seed()
+
+    @property
+    def algo(self):
+        """The algorithm's name."""
+        return self._run.algorithm()
+
+    @property
+    def config(self):
+        """The effective run configuration (the keys of an ``infimix`` run file;
+        ``target`` in rewards, which are maximised)."""
+        return json.loads(self._run.config_json())
+
+    def ask(self):
+        """The next batch of points to evaluate, an (n, d) array; (0, d) once the
+        run has finished. Asking again before :meth:`tell` returns the same batch."""
+        return self._run.ask()
+
+    def tell(self, X, values):
+        """The objective values of the batch of the last :meth:`ask`.
+
+        ``X`` must be that batch, rows in the asked order; ``values`` one finite
+        number per row. Errors (ValueError) leave the optimizer unchanged.
+        """
+        if self._run.pending() is None:
+            raise ValueError("no batch is pending; call ask() before tell()")
+        asked = self._run.ask()
+        X = np.asarray(X, dtype=np.float64)
+        if X.shape != asked.shape or not np.array_equal(X, asked):
+            raise ValueError(
+                f"tell(X, values): X (shape {X.shape}) is not the batch of the last ask() "
+                f"(shape {asked.shape}); tell the asked points, in the asked order"
+            )
+        values = np.asarray(values, dtype=np.float64)
+        if values.ndim != 1:
+            values = values.reshape(-1)
+        self._run.tell(np.ascontiguousarray(self._reward(values)))
+
+    def stop(self):
+        """Why the run stopped, {name: description}; {} while it goes on.
+
+        Names: ``budget``, ``max_iterations``, ``target_reached``,
+        ``converged``, ``flat_rewards``, ``other``.
+        """
+        return dict(self._run.stop_reasons())
+
+    @property
+    def result(self):
+        """The solutions so far, an :class:`OptimizeResult`."""
+        x, rewards, weights = self._run.solutions()
+        best = self._run.best()
+        xbest, fbest = (None, None) if best is None else (best[0], self._reward(best[1]))
+        return OptimizeResult(
+            x=x,
+            values=self._reward(rewards),
+            weights=weights,
+            xbest=xbest,
+            fbest=fbest,
+            evaluations=self._run.evaluations(),
+            iterations=self._run.iterations(),
+            stop=self.stop(),
+        )
+
+    def optimize(self, f, executor=None, callback=None):
+        """Run to the end: ask, evaluate ``f`` on every point, tell, repeat.
+
+        Parameters
+        ----------
+        f : callable
+            ``f(x) -> float`` for a point ``x`` of shape (d,).
+        executor : object with a ``map(f, iterable)`` method, or None
+            Evaluates each batch, e.g. a ``concurrent.futures.ProcessPoolExecutor``
+            (``f`` must then be picklable), Dask's ``client.get_executor()`` or a
+            ``multiprocessing`` / Ray pool. None: in this process, in order.
+            The result does not depend on it.
+        callback : callable or None
+            Called as ``callback(optimizer)`` after every tell.
+
+        Returns
+        -------
+        OptimizeResult
+        """
+        while True:
+            X = self.ask()
+            if len(X) == 0:
+                return self.result
+            rows = list(X)
+            values = list(map(f, rows) if executor is None else executor.map(f, rows))
+            self.tell(X, [float(v) for v in values])
+            if callback is not None:
+                callback(self)
+
+    def __getstate__(self):
+        return {"run": self._run.to_bytes(), "maximize": self.maximize}
+
+    def __setstate__(self, state):
+        self._run = _core.AskTellRun.from_bytes(state["run"])
+        self.maximize = state["maximize"]
+
+    def __repr__(self):
+        return (
+            f"Optimizer(algo={self.algo!r}, seed={self.seed}, maximize={self.maximize}, "
+            f"evaluations={self._run.evaluations()}, stop={self.stop()})"
+        )
+
+
+def _box(bounds):
+    """(lower, upper) lists from a dimension, (d, 2) pairs or scipy Bounds."""
+    if isinstance(bounds, numbers.Integral) and not isinstance(bounds, bool):
+        d = _integer("the dimension", bounds, minimum=1)
+        return [DEFAULT_BOX[0]] * d, [DEFAULT_BOX[1]] * d
+    if hasattr(bounds, "lb") and hasattr(bounds, "ub"):
+        lower = np.atleast_1d(np.asarray(bounds.lb, dtype=np.float64))
+        upper = np.atleast_1d(np.asarray(bounds.ub, dtype=np.float64))
+        lower, upper = np.broadcast_arrays(lower, upper)
+        return [float(v) for v in lower], [float(v) for v in upper]
+    b = np.asarray(bounds, dtype=np.float64)
+    if b.ndim != 2 or b.shape[1] != 2 or b.shape[0] == 0:
+        raise ValueError(
+            f"bounds has shape {b.shape}; give the dimension d, one (lower, upper) pair per "
+            "coordinate (shape (d, 2)), or a scipy.optimize.Bounds"
+        )
+    return [float(v) for v in b[:, 0]], [float(v) for v in b[:, 1]]
+
+
+def _integer(name, value, minimum):
+    if not isinstance(value, numbers.Integral) or isinstance(value, bool) or value < minimum:
+        raise ValueError(f"{name}={value!r}; give an integer >= {minimum}")
+    return int(value)
+
+
+def _plain(value):
+    """JSON for numpy scalars and arrays in hyperparameters."""
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"{value!r} is not a number, string, boolean or list")

@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# Builds the Python package infimix and runs its tests, in a virtual
+# environment: .ci/run calls it after the Rust tests; run it by hand the same way.
+#
+#   crates/infimix-py/run-tests.sh            # venv in $INFIMIX_PY_VENV (default: a temporary one)
+#
+# The crate is outside the Cargo workspace (see its Cargo.toml), so it has its
+# own Cargo.lock and target/. Prints pytest's summary line last.
+set -euo pipefail
+cd "$(dirname "$0")"
+
+venv="${INFIMIX_PY_VENV:-}"
+if [ -z "$venv" ]; then
+  venv=$(mktemp -d)/venv
+fi
+# The versions these tests were run with (December 2026).
+python3 -m venv "$venv"
+"$venv/bin/python" -m pip install --quiet --disable-pip-version-check \
+  maturin==1.16.0 numpy==2.4.6 scipy==1.17.1 scikit-learn==1.9.1 pytest==9.2.0
+
+echo "== infimix-py: cargo fmt --check, clippy"
+cargo fmt --check
+export PYO3_PYTHON="$venv/bin/python"
+cargo clippy --locked --all-targets -- -D warnings
+
+echo "== infimix-py: maturin build, pip install"
+rm -rf target/wheels
+"$venv/bin/maturin" build --release --locked --quiet --interpreter "$venv/bin/python"
+"$venv/bin/python" -m pip install --quiet --disable-pip-version-check --no-deps target/wheels/infimix-*.whl
+
+echo "== infimix-py: pytest"
+# `import infimix` is the installed wheel (the sources are under python/, not on sys.path).
+"$venv/bin/python" -m pytest -q -p no:cacheprovider tests

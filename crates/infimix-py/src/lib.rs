@@ -1,0 +1,601 @@
+//! `infimix._core`: the Rust half of the Python package `infimix`.
+//!
+//! A thin layer over the library: arrays in (float64, C order, read without a
+//! copy), library calls with the GIL released, plain arrays and dicts out. The
+//! Python classes (`infimix.DirichletProcessGaussianMixture`,
+//! `infimix.Optimizer`, in `python/infimix/`) validate their arguments the way
+//! scikit-learn and pycma users expect and call the functions here.
+//!
+//! Errors: the library's [`infimix::Error`] becomes `ValueError` when the input
+//! or a parameter is wrong ([`Error::InvalidInput`], [`Error::InvalidParameter`])
+//! and `RuntimeError` otherwise, with the library's message. A Rust panic never
+//! reaches Python as a panic: [`guarded`] catches it and raises `RuntimeError`.
+
+use infimix::Error;
+use infimix::dpmm::concentration::Concentration;
+use infimix::dpmm::gibbs::{Estimate, GibbsParams, Init, Variant, fit_gibbs};
+use infimix::dpmm::mixture::Mixture;
+use infimix::dpmm::split_merge::SplitMergeParams;
+use infimix::dpmm::vi::{ViParams, fit_vi};
+use infimix::niw::NiwPrior;
+use infimix::problems::Bounds;
+use infimix::search::ask_tell::{AskTell, StopReason};
+use infimix::search::config::RunConfig;
+use infimix::search::state::{STATE_FORMAT_VERSION, Session, describe_stop};
+use numpy::ndarray::{Array1, Array2, Array3};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{PyReadonlyArray3, PyUntypedArrayMethods};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyBytes, PyDict};
+use rand::SeedableRng;
+use rand::rngs::ChaCha8Rng;
+use std::panic::{AssertUnwindSafe, catch_unwind};
+
+/// A float64 matrix handed to Python.
+type Matrix<'py> = Bound<'py, PyArray2<f64>>;
+/// A float64 vector handed to Python.
+type Vector<'py> = Bound<'py, PyArray1<f64>>;
+
+/// The Python exception for a library error: `ValueError` for bad input or
+/// parameters, `RuntimeError` for numerical breakdowns and missing data.
+fn to_py_err(e: Error) -> PyErr {
+    match e {
+        Error::InvalidInput(_) | Error::InvalidParameter(_) => PyValueError::new_err(e.to_string()),
+        Error::Numerical(_) | Error::MissingData(_) => PyRuntimeError::new_err(e.to_string()),
+    }
+}
+
+/// Runs `f` with the GIL released; a library error becomes the Python exception
+/// of [`to_py_err`] and a panic a `RuntimeError` (it never unwinds into Python).
+fn guarded<T: Send>(py: Python<'_>, f: impl FnOnce() -> infimix::Result<T> + Send) -> PyResult<T> {
+    py.detach(|| catch_unwind(AssertUnwindSafe(f)))
+        .map_err(|panic| {
+            let what = panic
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| panic.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown panic".to_string());
+            PyRuntimeError::new_err(format!(
+                "internal error in infimix (please report it with the input that caused it): {what}"
+            ))
+        })?
+        .map_err(to_py_err)
+}
+
+/// The rows of a C-order (n, d) float64 array as one flat slice (no copy).
+fn rows<'a>(what: &str, a: &'a PyReadonlyArray2<'_, f64>) -> PyResult<(&'a [f64], usize, usize)> {
+    let (n, d) = (a.shape()[0], a.shape()[1]);
+    let flat = a.as_slice().map_err(|_| {
+        PyValueError::new_err(format!(
+            "{what} must be a C-contiguous float64 array; pass numpy.ascontiguousarray({what}, dtype=float)"
+        ))
+    })?;
+    Ok((flat, n, d))
+}
+
+/// A flat row-major buffer as an (n, d) array.
+fn to_array2(py: Python<'_>, flat: Vec<f64>, n: usize, d: usize) -> PyResult<Matrix<'_>> {
+    Array2::from_shape_vec((n, d), flat)
+        .map(|a| a.into_pyarray(py))
+        .map_err(|e| PyRuntimeError::new_err(format!("internal error: array shape: {e}")))
+}
+
+/// The fitted mixture as arrays: weights (K,), means (K, d), covariances (K, d, d).
+fn mixture_arrays<'py>(py: Python<'py>, m: &Mixture, out: &Bound<'py, PyDict>) -> PyResult<()> {
+    let (k, d) = (m.n_components(), m.dim());
+    out.set_item(
+        "weights",
+        Array1::from(m.weights().to_vec()).into_pyarray(py),
+    )?;
+    let means: Vec<f64> = m.means().into_iter().flatten().collect();
+    out.set_item("means", to_array2(py, means, k, d)?)?;
+    let mut covs = Array3::<f64>::zeros((k, d, d));
+    for (c, s) in m.covariances().iter().enumerate() {
+        for i in 0..d {
+            for j in 0..d {
+                covs[[c, i, j]] = s[(i, j)];
+            }
+        }
+    }
+    out.set_item("covariances", covs.into_pyarray(py))?;
+    Ok(())
+}
+
+/// A mixture from the fitted arrays (checked again: weights >= 0, covariances
+/// symmetric positive definite).
+fn mixture_from(
+    weights: &PyReadonlyArray1<'_, f64>,
+    means: &PyReadonlyArray2<'_, f64>,
+    covariances: &PyReadonlyArray3<'_, f64>,
+) -> PyResult<Mixture> {
+    let w = weights.as_array().to_vec();
+    let mu = means.as_array();
+    let cov = covariances.as_array();
+    let (k, d) = (mu.shape()[0], mu.shape()[1]);
+    if w.len() != k || cov.shape() != [k, d, d] {
+        return Err(PyValueError::new_err(format!(
+            "a mixture of {} weights needs means of shape ({}, d) and covariances of shape ({}, d, d); got {:?} and {:?}",
+            w.len(),
+            w.len(),
+            w.len(),
+            mu.shape(),
+            cov.shape()
+        )));
+    }
+    let means: Vec<Vec<f64>> = mu.outer_iter().map(|r| r.to_vec()).collect();
+    let covs = cov
+        .outer_iter()
+        .map(|s| nalgebra::DMatrix::from_fn(d, d, |i, j| s[[i, j]]))
+        .collect();
+    Mixture::new(w, means, covs).map_err(to_py_err)
+}
+
+/// The Normal-inverse-Wishart prior: infimix's data-dependent default
+/// ([`NiwPrior::from_data`]) with any of its four parameters replaced.
+fn prior(
+    data: &[f64],
+    d: usize,
+    weights: Option<&[f64]>,
+    mean_prior: Option<Vec<f64>>,
+    mean_precision_prior: Option<f64>,
+    covariance_prior: Option<Vec<f64>>,
+    degrees_of_freedom_prior: Option<f64>,
+) -> infimix::Result<NiwPrior> {
+    let default = NiwPrior::from_data(data, d, weights)?;
+    NiwPrior::new(
+        mean_prior.unwrap_or_else(|| default.mu_0().to_vec()),
+        mean_precision_prior.unwrap_or(default.kappa_0()),
+        covariance_prior.unwrap_or_else(|| default.psi_0().to_vec()),
+        degrees_of_freedom_prior.unwrap_or(default.nu_0()),
+    )
+    .map_err(|e| {
+        Error::param(format!(
+            "{e} (mean_prior is mu_0, mean_precision_prior kappa_0, covariance_prior Psi_0, \
+             degrees_of_freedom_prior nu_0)"
+        ))
+    })
+}
+
+/// Fits a Dirichlet-process mixture of Gaussians to the rows of `x` by
+/// collapsed Gibbs sampling (`method="gibbs"`) or variational inference
+/// (`method="vi"`), with optional sample weights (multiplicities). Returns a
+/// dict: weights, means, covariances, labels, alpha, n_iter, converged,
+/// lower_bound (VI), log_joint and chosen_sweep (Gibbs).
+#[pyfunction]
+#[pyo3(signature = (
+    x, sample_weight, *, method, seed, max_iter, tol, n_components,
+    alpha, alpha_prior, mean_prior, mean_precision_prior, covariance_prior,
+    degrees_of_freedom_prior, sampler, split_merge, estimate, prune_fraction, merge_trials
+))]
+#[allow(clippy::too_many_arguments)] // the estimator's hyperparameters, one argument each
+fn fit_mixture<'py>(
+    py: Python<'py>,
+    x: PyReadonlyArray2<'py, f64>,
+    sample_weight: Option<PyReadonlyArray1<'py, f64>>,
+    method: &str,
+    seed: u64,
+    max_iter: usize,
+    tol: f64,
+    n_components: usize,
+    alpha: Option<f64>,
+    alpha_prior: (f64, f64),
+    mean_prior: Option<Vec<f64>>,
+    mean_precision_prior: Option<f64>,
+    covariance_prior: Option<PyReadonlyArray2<'py, f64>>,
+    degrees_of_freedom_prior: Option<f64>,
+    sampler: &str,
+    split_merge: bool,
+    estimate: &str,
+    prune_fraction: f64,
+    merge_trials: usize,
+) -> PyResult<Bound<'py, PyDict>> {
+    let (data, n, d) = rows("X", &x)?;
+    let weights = match &sample_weight {
+        Some(w) => {
+            let w = w.as_slice().map_err(|_| {
+                PyValueError::new_err("sample_weight must be a contiguous float64 array")
+            })?;
+            if w.len() != n {
+                return Err(PyValueError::new_err(format!(
+                    "sample_weight has {} entries for {n} samples; give one weight per row of X",
+                    w.len()
+                )));
+            }
+            Some(w)
+        }
+        None => None,
+    };
+    let psi_0 = covariance_prior
+        .as_ref()
+        .map(|c| rows("covariance_prior", c).map(|(flat, _, _)| flat.to_vec()))
+        .transpose()?;
+    let concentration = match alpha {
+        Some(a) => Concentration::Fixed(a),
+        None => Concentration::GammaPrior {
+            shape: alpha_prior.0,
+            rate: alpha_prior.1,
+            initial: alpha_prior.0 / alpha_prior.1,
+        },
+    };
+    let variant = match sampler {
+        "collapsed" => Variant::Collapsed,
+        "uncollapsed" => Variant::Uncollapsed,
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "sampler = '{other}'; choose 'collapsed' or 'uncollapsed'"
+            )));
+        }
+    };
+    let estimate = match estimate {
+        "max_joint" => Estimate::MaxJoint,
+        "last" => Estimate::Last,
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "estimate = '{other}'; choose 'max_joint' or 'last'"
+            )));
+        }
+    };
+    let out = PyDict::new(py);
+    match method {
+        "gibbs" => {
+            let params = GibbsParams {
+                concentration,
+                variant,
+                split_merge: if split_merge {
+                    SplitMergeParams::default()
+                } else {
+                    SplitMergeParams::disabled()
+                },
+                ..GibbsParams::default()
+            };
+            let fit = guarded(py, || {
+                let niw = prior(
+                    data,
+                    d,
+                    weights,
+                    mean_prior,
+                    mean_precision_prior,
+                    psi_0,
+                    degrees_of_freedom_prior,
+                )?;
+                let mut rng = ChaCha8Rng::seed_from_u64(seed);
+                fit_gibbs(
+                    niw,
+                    data,
+                    weights,
+                    params,
+                    &Init::Sequential,
+                    max_iter,
+                    estimate,
+                    &mut rng,
+                )
+            })?;
+            let log_joint = fit
+                .trace
+                .iter()
+                .find(|s| s.sweep == fit.chosen_sweep)
+                .map(|s| s.log_joint);
+            mixture_arrays(py, &fit.mixture, &out)?;
+            out.set_item("labels", Array1::from(fit.labels).into_pyarray(py))?;
+            out.set_item("alpha", fit.alpha)?;
+            out.set_item("n_iter", fit.trace.len())?;
+            out.set_item("converged", py.None())?;
+            out.set_item("lower_bound", py.None())?;
+            out.set_item("log_joint", log_joint)?;
+            out.set_item("chosen_sweep", fit.chosen_sweep)?;
+        }
+        "vi" => {
+            let params = ViParams {
+                truncation: n_components,
+                max_iter,
+                tol,
+                concentration,
+                prune_fraction,
+                merge_trials,
+                ..ViParams::default()
+            };
+            let fit = guarded(py, || {
+                params.validate()?;
+                let niw = prior(
+                    data,
+                    d,
+                    weights,
+                    mean_prior,
+                    mean_precision_prior,
+                    psi_0,
+                    degrees_of_freedom_prior,
+                )?;
+                let mut rng = ChaCha8Rng::seed_from_u64(seed);
+                fit_vi(niw, data, weights, &params, &mut rng)
+            })?;
+            mixture_arrays(py, &fit.mixture, &out)?;
+            out.set_item("labels", Array1::from(fit.labels).into_pyarray(py))?;
+            out.set_item("alpha", fit.alpha)?;
+            out.set_item("n_iter", fit.n_iter)?;
+            out.set_item("converged", fit.converged)?;
+            out.set_item("lower_bound", fit.elbo.last().copied())?;
+            out.set_item("log_joint", py.None())?;
+            out.set_item("chosen_sweep", py.None())?;
+        }
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "method = '{other}'; choose 'gibbs' or 'vi'"
+            )));
+        }
+    }
+    Ok(out)
+}
+
+/// ln pi_k + ln N(x_i | mu_k, Sigma_k) for every row x_i of `x` and component k:
+/// an (n, K) array.
+#[pyfunction]
+fn mixture_log_joint<'py>(
+    py: Python<'py>,
+    weights: PyReadonlyArray1<'py, f64>,
+    means: PyReadonlyArray2<'py, f64>,
+    covariances: PyReadonlyArray3<'py, f64>,
+    x: PyReadonlyArray2<'py, f64>,
+) -> PyResult<Matrix<'py>> {
+    let m = mixture_from(&weights, &means, &covariances)?;
+    let (data, n, d) = rows("X", &x)?;
+    if d != m.dim() {
+        return Err(PyValueError::new_err(format!(
+            "X has {d} features but the mixture has {}",
+            m.dim()
+        )));
+    }
+    let k = m.n_components();
+    let flat = guarded(py, || {
+        let mut out = Vec::with_capacity(n * k);
+        for i in 0..n {
+            out.extend(m.log_joint_components(&data[i * d..(i + 1) * d])?);
+        }
+        Ok(out)
+    })?;
+    to_array2(py, flat, n, k)
+}
+
+/// `n` draws from the mixture with the generator ChaCha8 seeded by `seed`:
+/// the points (n, d) and their components (n,).
+#[pyfunction]
+fn mixture_sample<'py>(
+    py: Python<'py>,
+    weights: PyReadonlyArray1<'py, f64>,
+    means: PyReadonlyArray2<'py, f64>,
+    covariances: PyReadonlyArray3<'py, f64>,
+    n: usize,
+    seed: u64,
+) -> PyResult<(Matrix<'py>, Bound<'py, PyArray1<usize>>)> {
+    let m = mixture_from(&weights, &means, &covariances)?;
+    let d = m.dim();
+    let (xs, ks) = guarded(py, || {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut xs = Vec::with_capacity(n * d);
+        let mut ks = Vec::with_capacity(n);
+        for _ in 0..n {
+            let (k, x) = m.sample(&mut rng);
+            ks.push(k);
+            xs.extend(x);
+        }
+        Ok((xs, ks))
+    })?;
+    Ok((to_array2(py, xs, n, d)?, Array1::from(ks).into_pyarray(py)))
+}
+
+/// The tag of a pickled [`AskTellRun`]: a format name and the library's state
+/// format version, so that a pickle from another version is refused by name.
+const PICKLE_TAG: &str = "infimix-session";
+
+/// One ask/tell run of a policy-search algorithm: the library's
+/// [`Session`] (the driver as a state machine, as the command line's
+/// `init`/`ask`/`tell` use it), built from a run configuration.
+#[pyclass(module = "infimix._core")]
+struct AskTellRun {
+    config: RunConfig,
+    session: Session,
+}
+
+#[pymethods]
+impl AskTellRun {
+    /// A run from the JSON text of a [`RunConfig`] (the keys of a run file:
+    /// seed, budget, max_iterations, target, full_budget, bounds and
+    /// [algorithm] with `name` and hyperparameters; unknown keys are errors
+    /// naming the key). `algo` is the algorithm's name as the command line
+    /// reads it (`dp-reps`, `hireps:K`, ...): the `[algorithm]` table starts
+    /// from its defaults and the config's algorithm keys override them.
+    #[new]
+    fn new(py: Python<'_>, algo: &str, config_json: &str) -> PyResult<Self> {
+        let (config, session) = guarded(py, || {
+            let mut value: serde_json::Value = serde_json::from_str(config_json)
+                .map_err(|e| Error::param(format!("run configuration: {e}")))?;
+            let base = infimix::search::state::AlgorithmParams::from_name(algo)?;
+            let mut algorithm = serde_json::to_value(&base)
+                .map_err(|e| Error::numerical(format!("algorithm defaults: {e}")))?;
+            if let (Some(a), Some(user)) = (
+                algorithm.as_object_mut(),
+                value.get("algorithm").and_then(|v| v.as_object()),
+            ) {
+                for (k, v) in user {
+                    a.insert(k.clone(), v.clone());
+                }
+            }
+            value["algorithm"] = algorithm;
+            let config: RunConfig = serde_json::from_value(value).map_err(|e| {
+                Error::param(format!(
+                    "{e}; the hyperparameters of {algo} are the fields of its params type \
+                     (see docs/python.md)"
+                ))
+            })?;
+            config.validate()?;
+            let bounds = config
+                .bounds
+                .as_ref()
+                .ok_or_else(|| Error::param("the run needs bounds"))?
+                .to_bounds()?;
+            let session = config.new_session(bounds)?;
+            Ok((config, session))
+        })?;
+        Ok(AskTellRun { config, session })
+    }
+
+    /// The next batch, an (n, d) array; (0, d) once the run has finished.
+    /// Asking again before `tell` returns the same batch.
+    fn ask<'py>(&mut self, py: Python<'py>) -> PyResult<Matrix<'py>> {
+        let d = self.session.algorithm().dim();
+        let session = &mut self.session;
+        let batch = guarded(py, || session.ask())?;
+        let n = batch.len();
+        to_array2(py, batch.into_iter().flatten().collect(), n, d)
+    }
+
+    /// The rewards (maximised) of the pending batch, in the order it was asked.
+    /// Errors leave the run unchanged.
+    fn tell(&mut self, py: Python<'_>, rewards: PyReadonlyArray1<'_, f64>) -> PyResult<()> {
+        let r = rewards
+            .as_slice()
+            .map_err(|_| PyValueError::new_err("the rewards must be a contiguous float64 array"))?;
+        let session = &mut self.session;
+        guarded(py, || session.tell(r).map(|_| ()))
+    }
+
+    /// The points asked and not yet told (None when nothing is pending).
+    fn pending(&self) -> Option<usize> {
+        self.session.pending()
+    }
+
+    /// Why the run stopped, as (name, description) pairs; empty while it goes on.
+    fn stop_reasons(&self) -> Vec<(String, String)> {
+        self.session
+            .stop_reasons()
+            .iter()
+            .map(|r| {
+                let name = match r {
+                    StopReason::Budget => "budget",
+                    StopReason::MaxIterations => "max_iterations",
+                    StopReason::TargetReached => "target_reached",
+                    StopReason::Converged => "converged",
+                    StopReason::FlatRewards => "flat_rewards",
+                    _ => "other",
+                };
+                (name.to_string(), describe_stop(std::slice::from_ref(r)))
+            })
+            .collect()
+    }
+
+    /// The algorithm's current solutions, best first: points (m, d), estimated
+    /// rewards (m,) and weights (m,).
+    fn solutions<'py>(&self, py: Python<'py>) -> PyResult<(Matrix<'py>, Vector<'py>, Vector<'py>)> {
+        let sols = self.session.solutions();
+        let (m, d) = (sols.len(), self.session.algorithm().dim());
+        let x = sols.iter().flat_map(|s| s.x.iter().copied()).collect();
+        let r: Vec<f64> = sols.iter().map(|s| s.reward).collect();
+        let w: Vec<f64> = sols.iter().map(|s| s.weight).collect();
+        Ok((
+            to_array2(py, x, m, d)?,
+            Array1::from(r).into_pyarray(py),
+            Array1::from(w).into_pyarray(py),
+        ))
+    }
+
+    /// The best evaluated point and its reward, or None before any evaluation.
+    fn best<'py>(&self, py: Python<'py>) -> Option<(Vector<'py>, f64)> {
+        self.session
+            .archive()
+            .first()
+            .map(|e| (Array1::from(e.x.clone()).into_pyarray(py), e.reward))
+    }
+
+    /// Evaluations made so far.
+    fn evaluations(&self) -> usize {
+        self.session.evaluations()
+    }
+
+    /// Completed iterations.
+    fn iterations(&self) -> usize {
+        self.session.iterations()
+    }
+
+    /// The algorithm's name.
+    fn algorithm(&self) -> &'static str {
+        self.session.algorithm().name()
+    }
+
+    /// The seed of the run.
+    fn seed(&self) -> u64 {
+        self.config.seed
+    }
+
+    /// The effective run configuration, as JSON (the keys of a run file).
+    fn config_json(&self) -> PyResult<String> {
+        serde_json::to_string(&self.config)
+            .map_err(|e| PyRuntimeError::new_err(format!("cannot write the configuration: {e}")))
+    }
+
+    /// The complete state, as bytes (CBOR, which keeps every float, infinities
+    /// included, exactly): what pickling stores.
+    fn to_bytes<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
+        let mut buf = Vec::new();
+        ciborium::into_writer(
+            &(
+                PICKLE_TAG,
+                STATE_FORMAT_VERSION,
+                &self.config,
+                &self.session,
+            ),
+            &mut buf,
+        )
+        .map_err(|e| PyRuntimeError::new_err(format!("cannot serialise the run: {e}")))?;
+        Ok(PyBytes::new(py, &buf))
+    }
+
+    /// The run saved by `to_bytes`, continuing exactly where it was.
+    #[staticmethod]
+    fn from_bytes(py: Python<'_>, data: &[u8]) -> PyResult<Self> {
+        let (config, session) = guarded(py, || {
+            let (tag, version, config, session): (String, u32, RunConfig, Session) =
+                ciborium::from_reader(data).map_err(|e| {
+                    Error::input(format!(
+                        "not a pickled infimix optimizer, or a damaged one ({e})"
+                    ))
+                })?;
+            if tag != PICKLE_TAG {
+                return Err(Error::input("not a pickled infimix optimizer"));
+            }
+            if version != STATE_FORMAT_VERSION {
+                return Err(Error::input(format!(
+                    "the optimizer was pickled with state format version {version}, but this \
+                     infimix reads version {STATE_FORMAT_VERSION}; unpickle it with the infimix \
+                     that pickled it"
+                )));
+            }
+            Ok((config, session))
+        })?;
+        Ok(AskTellRun { config, session })
+    }
+}
+
+/// Checks a search box for the Python side: the library's own rule.
+#[pyfunction]
+fn check_bounds(py: Python<'_>, lower: Vec<f64>, upper: Vec<f64>) -> PyResult<()> {
+    guarded(py, || Bounds::new(lower, upper).map(|_| ()))
+}
+
+/// The names of the algorithms (`hireps:K` and `ladips:K` take a number of options).
+#[pyfunction]
+fn algorithms() -> Vec<&'static str> {
+    infimix::search::algorithms::ALGORITHMS.to_vec()
+}
+
+/// The Rust half of infimix: Dirichlet-process mixture fits and ask/tell runs.
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(fit_mixture, m)?)?;
+    m.add_function(wrap_pyfunction!(mixture_log_joint, m)?)?;
+    m.add_function(wrap_pyfunction!(mixture_sample, m)?)?;
+    m.add_function(wrap_pyfunction!(check_bounds, m)?)?;
+    m.add_function(wrap_pyfunction!(algorithms, m)?)?;
+    m.add_class::<AskTellRun>()?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

@@ -1,0 +1,229 @@
+"""DirichletProcessGaussianMixture: recovery, weights, errors, the Rust library's
+results, and scikit-learn's estimator checks."""
+
+import pickle
+
+import numpy as np
+import pytest
+from sklearn.exceptions import NotFittedError
+from sklearn.metrics import adjusted_rand_score
+from sklearn.utils.estimator_checks import check_estimator
+
+from infimix import DirichletProcessGaussianMixture
+
+from .conftest import infimix_cli
+
+CENTRES = np.array([[0.0, 0.0], [8.0, 0.0], [0.0, 8.0], [8.0, 8.0]])
+
+
+def blobs(n_per=60, seed=0):
+    """Four well-separated isotropic clusters (sd 0.7, centres 8 apart)."""
+    rng = np.random.default_rng(seed)
+    X = np.concatenate([c + 0.7 * rng.standard_normal((n_per, 2)) for c in CENTRES])
+    y = np.repeat(np.arange(len(CENTRES)), n_per)
+    return X, y
+
+
+@pytest.mark.parametrize("method", ["gibbs", "vi"])
+def test_recovers_well_separated_clusters(method):
+    X, y = blobs()
+    m = DirichletProcessGaussianMixture(method, random_state=3).fit(X)
+    assert m.n_components_ == 4
+    assert adjusted_rand_score(y, m.predict(X)) == 1.0
+    assert adjusted_rand_score(y, m.labels_) == 1.0
+    # Each true centre has a fitted mean within 0.3 (the sampling error is ~0.1).
+    for c in CENTRES:
+        assert np.min(np.linalg.norm(m.means_ - c, axis=1)) < 0.3
+    np.testing.assert_allclose(m.weights_, 0.25, atol=1e-9 if method == "gibbs" else 0.01)
+    assert m.weights_.sum() == pytest.approx(1.0)
+    assert m.covariances_.shape == (4, 2, 2)
+    # Fitted covariances are near 0.49 I.
+    np.testing.assert_allclose(m.covariances_[:, 0, 0], 0.49, rtol=0.5)
+    proba = m.predict_proba(X)
+    np.testing.assert_allclose(proba.sum(axis=1), 1.0)
+    assert m.score(X) == pytest.approx(np.mean(m.score_samples(X)))
+    if method == "vi":
+        assert m.converged_ is True and np.isfinite(m.lower_bound_)
+        assert m.log_joint_ is None
+    else:
+        assert m.converged_ is None and m.lower_bound_ is None
+        assert np.isfinite(m.log_joint_)
+        assert m.n_iter_ == 100
+
+
+def test_same_seed_same_fit_and_fit_predict_is_the_partition():
+    X, _ = blobs(seed=1)
+    a = DirichletProcessGaussianMixture(random_state=7).fit(X)
+    b = DirichletProcessGaussianMixture(random_state=7)
+    labels = b.fit_predict(X)
+    np.testing.assert_array_equal(a.means_, b.means_)
+    np.testing.assert_array_equal(labels, a.labels_)
+    assert adjusted_rand_score(labels, a.predict(X)) > 0.99
+
+
+@pytest.mark.parametrize("method", ["gibbs", "vi"])
+def test_integer_weights_equal_duplicated_rows(method):
+    X, _ = blobs(n_per=40, seed=2)
+    w = np.random.default_rng(5).integers(1, 4, size=len(X))
+    weighted = DirichletProcessGaussianMixture(method, random_state=1).fit(X, sample_weight=w)
+    repeated = DirichletProcessGaussianMixture(method, random_state=1).fit(np.repeat(X, w, axis=0))
+    assert weighted.n_components_ == repeated.n_components_ == 4
+    order_w = np.lexsort(weighted.means_.T)
+    order_r = np.lexsort(repeated.means_.T)
+    # The same model: the chains differ (they visit the rows differently), but
+    # they reach the same partition, so the fitted components agree to rounding.
+    np.testing.assert_allclose(weighted.means_[order_w], repeated.means_[order_r], atol=1e-12)
+    np.testing.assert_allclose(weighted.weights_[order_w], repeated.weights_[order_r], atol=1e-12)
+    np.testing.assert_allclose(
+        weighted.covariances_[order_w], repeated.covariances_[order_r], atol=1e-12
+    )
+
+
+def test_zero_weights_leave_rows_out_but_label_them():
+    X, y = blobs(n_per=30, seed=3)
+    noise = np.random.default_rng(0).uniform(-20, 30, size=(10, 2))
+    Xn = np.vstack([X, noise])
+    w = np.r_[np.ones(len(X)), np.zeros(10)]
+    m = DirichletProcessGaussianMixture(random_state=2).fit(Xn, sample_weight=w)
+    assert m.n_components_ == 4
+    assert len(m.labels_) == len(Xn)
+    assert adjusted_rand_score(y, m.labels_[: len(X)]) == 1.0
+
+
+@pytest.mark.parametrize(
+    "X, match",
+    [
+        (np.array([[0.0, 1.0], [np.nan, 2.0]]), "NaN"),
+        (np.array([[0.0, 1.0], [np.inf, 2.0]]), "infinity"),
+        (np.zeros((0, 2)), "0 sample"),
+        (np.arange(5.0), "2D array"),
+    ],
+)
+def test_bad_input_is_a_value_error(X, match):
+    with pytest.raises(ValueError, match=match):
+        DirichletProcessGaussianMixture().fit(X)
+
+
+def test_bad_weights_and_parameters_are_value_errors_with_the_reason():
+    X, _ = blobs(n_per=10)
+    m = DirichletProcessGaussianMixture()
+    with pytest.raises(ValueError, match="Negative"):
+        m.fit(X, sample_weight=-np.ones(len(X)))
+    with pytest.raises(ValueError, match="non-zero"):
+        m.fit(X, sample_weight=np.zeros(len(X)))
+    with pytest.raises(ValueError, match=r"sample_weight.shape"):
+        m.fit(X, sample_weight=np.ones(3))
+    with pytest.raises(ValueError, match="kappa_0"):
+        DirichletProcessGaussianMixture(mean_precision_prior=-1.0).fit(X)
+    with pytest.raises(ValueError, match="nu_0"):
+        DirichletProcessGaussianMixture(degrees_of_freedom_prior=0.5).fit(X)
+    with pytest.raises(ValueError, match="positive definite"):
+        DirichletProcessGaussianMixture(covariance_prior=[[1.0, 2.0], [2.0, 1.0]]).fit(X)
+    with pytest.raises(ValueError, match="mean_prior"):
+        DirichletProcessGaussianMixture(mean_prior=[0.0]).fit(X)
+    with pytest.raises(ValueError, match="alpha"):
+        DirichletProcessGaussianMixture(weight_concentration_prior=0.0).fit(X)
+    with pytest.raises(ValueError, match="method"):
+        DirichletProcessGaussianMixture("em").fit(X)
+    with pytest.raises(ValueError, match="n_components"):
+        DirichletProcessGaussianMixture("vi", n_components=0).fit(X)
+    with pytest.raises(ValueError, match="sampler"):
+        DirichletProcessGaussianMixture(sampler="slice").fit(X)
+
+
+def test_unfitted_and_wrong_width_raise():
+    X, _ = blobs(n_per=10)
+    m = DirichletProcessGaussianMixture()
+    with pytest.raises(NotFittedError):
+        m.predict(X)
+    m.fit(X)
+    with pytest.raises(ValueError, match="features"):
+        m.predict(np.zeros((3, 3)))
+    with pytest.raises(ValueError, match="NaN"):
+        m.score_samples(np.array([[np.nan, 0.0]]))
+
+
+def test_priors_and_sampling():
+    X, _ = blobs(n_per=30)
+    m = DirichletProcessGaussianMixture(
+        weight_concentration_prior=0.5,
+        mean_prior=[4.0, 4.0],
+        mean_precision_prior=0.1,
+        degrees_of_freedom_prior=5.0,
+        covariance_prior=0.5,
+        random_state=0,
+    ).fit(X)
+    assert m.n_components_ == 4
+    assert m.alpha_ == 0.5
+    Xs, ks = m.sample(2000)
+    assert Xs.shape == (2000, 2) and ks.shape == (2000,)
+    np.testing.assert_array_equal(m.sample(5)[0], m.sample(5)[0])
+    # Draws of component k lie near its mean.
+    for k in range(m.n_components_):
+        assert np.linalg.norm(Xs[ks == k].mean(axis=0) - m.means_[k]) < 0.2
+    counts = np.bincount(ks, minlength=m.n_components_) / 2000
+    np.testing.assert_allclose(counts, m.weights_, atol=0.05)
+
+
+def test_fitted_estimator_pickles():
+    X, _ = blobs(n_per=20)
+    m = DirichletProcessGaussianMixture(random_state=0).fit(X)
+    back = pickle.loads(pickle.dumps(m))
+    np.testing.assert_array_equal(back.predict_proba(X), m.predict_proba(X))
+
+
+@pytest.mark.parametrize("method", ["gibbs", "vi"])
+def test_same_result_as_the_command_line(method, tmp_path):
+    """The estimator with default settings and random_state=s is the Rust
+    library's fit with seed s: `infimix cluster --seed s` gives the same labels
+    and the same components."""
+    exe = infimix_cli()
+    X, _ = blobs(n_per=25, seed=4)
+    w = np.random.default_rng(1).uniform(0.5, 2.0, size=len(X))
+    np.savetxt(tmp_path / "x.csv", X, delimiter=",", fmt="%.17g")
+    np.savetxt(tmp_path / "w.csv", w, fmt="%.17g")
+    import json
+    import subprocess
+
+    subprocess.run(
+        [exe, "--quiet", "cluster", "--input", tmp_path / "x.csv", "--weights", tmp_path / "w.csv",
+         "--labels", tmp_path / "l.csv", "--model", tmp_path / "m.json", "--seed", "11",
+         "--method", method],
+        check=True,
+    )
+    labels = np.loadtxt(tmp_path / "l.csv", dtype=int)
+    model = json.loads((tmp_path / "m.json").read_text())
+    m = DirichletProcessGaussianMixture(method, random_state=11).fit(X, sample_weight=w)
+    np.testing.assert_array_equal(m.labels_, labels)
+    comps = model["components"]
+    np.testing.assert_allclose(m.weights_, [c["weight"] for c in comps], rtol=1e-12)
+    np.testing.assert_allclose(m.means_, [c["mean"] for c in comps], rtol=1e-12)
+
+
+# check_estimator: every check passes for Gibbs; for VI one is expected to fail
+# (docs/python.md, "scikit-learn's estimator checks").
+EXPECTED_FAILED_CHECKS = {
+    "gibbs": {},
+    "vi": {
+        "check_sample_weight_equivalence_on_dense_data": (
+            "VI is a local optimiser started by weighted k-means++: integer weights and "
+            "repeated rows define the same model but draw different starting centres, "
+            "and on the check's structureless random data they reach different local "
+            "optima of the lower bound"
+        ),
+    },
+}
+
+
+@pytest.mark.parametrize("method", ["gibbs", "vi"])
+def test_check_estimator(method):
+    results = check_estimator(
+        DirichletProcessGaussianMixture(method, random_state=0),
+        expected_failed_checks=EXPECTED_FAILED_CHECKS[method],
+        on_fail=None,
+    )
+    failed = [r["check_name"] for r in results if r["status"] == "failed"]
+    assert failed == [], failed
+    xfailed = {r["check_name"] for r in results if r["status"] == "xfail"}
+    assert xfailed == set(EXPECTED_FAILED_CHECKS[method])
+    assert sum(r["status"] == "passed" for r in results) >= 45
