@@ -110,12 +110,19 @@ impl Report {
     /// A figure, embedded as inline SVG, with a caption.
     pub fn figure(&mut self, caption: &str, fig: &impl Figure) -> Result<()> {
         let svg = svg_string(fig)?;
+        self.svg(caption, &svg);
+        Ok(())
+    }
+
+    /// An SVG document already drawn (e.g. read back from a `.svg` file that
+    /// [`plot::save`] wrote), embedded inline with a caption.
+    pub fn svg(&mut self, caption: &str, svg: &str) {
+        let svg = svg.find("<svg").map_or(svg, |i| &svg[i..]);
         let _ = writeln!(
             self.body,
             "<figure>{svg}<figcaption>{}</figcaption></figure>",
             escape(caption)
         );
-        Ok(())
     }
 
     /// The whole document.

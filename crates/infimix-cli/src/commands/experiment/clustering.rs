@@ -23,6 +23,7 @@ use crate::fit::run_chain;
 use crate::io::{self, Points};
 use crate::plot::{self, Band, Panel, TraceFigure};
 use crate::progress;
+use crate::report::Report;
 use anyhow::{Context as _, Result, bail};
 use infimix::dpmm::concentration::Concentration;
 use infimix::dpmm::gibbs::{Estimate, GibbsParams, GibbsSampler, Init, Variant};
@@ -32,7 +33,7 @@ use rand::rngs::ChaCha8Rng;
 use rand::seq::SliceRandom;
 use rand_distr::{Distribution, StandardNormal};
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -68,6 +69,12 @@ pub struct Args {
 
     #[command(flatten)]
     pub sampler: SamplerArgs,
+
+    /// Continue after a crash or a kill: the repeats already saved in
+    /// OUT/checkpoint.json (written after every repeat) are not run again, and
+    /// the results are those of an uninterrupted experiment.
+    #[arg(long)]
+    pub resume: bool,
 }
 
 /// Which experiment.
@@ -168,7 +175,7 @@ fn draw_data(problem: Problem, rng: &mut ChaCha8Rng) -> DataSet {
 }
 
 /// One fit of one repeat.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 struct FitRecord {
     repeat: usize,
     final_ari: f64,
@@ -177,15 +184,6 @@ struct FitRecord {
     right_k: bool,
     chosen_sweep: usize,
     alpha: f64,
-    /// Per sweep: ARI of the current state.
-    #[serde(skip)]
-    ari_trace: Vec<f64>,
-    /// Per sweep: occupied clusters.
-    #[serde(skip)]
-    k_trace: Vec<f64>,
-    /// Per sweep: clusters with more than 5% of the points.
-    #[serde(skip)]
-    big_trace: Vec<f64>,
     /// Per true cluster: the fitted component holding most of its points.
     matched: Vec<usize>,
     /// Per true cluster: that component's mean.
@@ -194,11 +192,43 @@ struct FitRecord {
     max_err_sample: Vec<f64>,
     /// max over clusters of |recovered - true mean|, per coordinate.
     max_err_true: Vec<f64>,
+    /// What the figures need and summary.json leaves out.
+    #[serde(skip)]
+    detail: FitDetail,
+}
+
+/// The traces of a fit and its chosen state, for the figures.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+struct FitDetail {
+    /// Per sweep: ARI of the current state.
+    ari_trace: Vec<f64>,
+    /// Per sweep: occupied clusters.
+    k_trace: Vec<f64>,
+    /// Per sweep: clusters with more than 5% of the points.
+    big_trace: Vec<f64>,
     /// Labels and mixture of the chosen state, for the scatter.
-    #[serde(skip)]
     labels: Vec<usize>,
-    #[serde(skip)]
     mixture: Option<infimix::dpmm::mixture::Mixture>,
+}
+
+/// A fit as saved in the checkpoint: the record with its detail.
+#[derive(Debug, Serialize, Deserialize)]
+struct SavedFit {
+    record: FitRecord,
+    detail: FitDetail,
+}
+
+impl SavedFit {
+    fn new(mut record: FitRecord) -> Self {
+        let detail = std::mem::take(&mut record.detail);
+        SavedFit { record, detail }
+    }
+    fn into_record(self) -> FitRecord {
+        FitRecord {
+            detail: self.detail,
+            ..self.record
+        }
+    }
 }
 
 struct RepeatResult {
@@ -289,15 +319,17 @@ fn fit_one(
         right_k: big_clusters == n_true,
         chosen_sweep: chain.chosen_sweep,
         alpha: chain.alpha,
-        ari_trace,
-        k_trace,
-        big_trace,
         max_err_sample: max_err(&data.sample_means),
         max_err_true: max_err(&true_means),
         matched,
         recovered,
-        labels: chain.labels,
-        mixture: Some(chain.mixture),
+        detail: FitDetail {
+            ari_trace,
+            k_trace,
+            big_trace,
+            labels: chain.labels,
+            mixture: Some(chain.mixture),
+        },
     })
 }
 
@@ -334,15 +366,15 @@ struct Quartiles {
     q3: Vec<f64>,
 }
 
-fn per_sweep(fits: &[&FitRecord], f: impl Fn(&FitRecord) -> &Vec<f64>) -> Quartiles {
-    let sweeps = fits.first().map_or(0, |r| f(r).len());
+fn per_sweep(fits: &[&FitRecord], f: impl Fn(&FitDetail) -> &Vec<f64>) -> Quartiles {
+    let sweeps = fits.first().map_or(0, |r| f(&r.detail).len());
     let mut q = Quartiles {
         q1: vec![],
         median: vec![],
         q3: vec![],
     };
     for s in 0..sweeps {
-        let v = sorted(fits.iter().map(|r| f(r)[s]));
+        let v = sorted(fits.iter().map(|r| f(&r.detail)[s]));
         q.q1.push(quantile(&v, 0.25));
         q.median.push(quantile(&v, 0.5));
         q.q3.push(quantile(&v, 0.75));
@@ -432,28 +464,48 @@ pub fn run(ctx: &Context, problem: Problem, args: Args) -> Result<()> {
     let params = args.sampler.params(conc);
     params.validate()?;
     let bar = progress::bar(args.repeats as u64, problem.name(), ctx.quiet);
-    let results: Vec<RepeatResult> = (0..args.repeats)
-        .into_par_iter()
-        .map(|r| -> Result<RepeatResult> {
-            let stream = |s: u64| {
-                let mut rng = ChaCha8Rng::seed_from_u64(args.seed);
-                rng.set_stream(s);
-                rng
-            };
+    let stream = |s: u64| {
+        let mut rng = ChaCha8Rng::seed_from_u64(args.seed);
+        rng.set_stream(s);
+        rng
+    };
+    let key = serde_json::json!({
+        "repeats": args.repeats,
+        "sweeps": args.sweeps,
+        "seed": args.seed,
+        "concentration": conc,
+        "gibbs": params,
+    });
+    let jobs: Vec<usize> = (0..args.repeats).collect();
+    let saved: Vec<Vec<SavedFit>> = super::run_resumable(
+        &out.join("checkpoint.json"),
+        args.resume,
+        &format!("experiment {}", problem.name()),
+        key,
+        &jobs,
+        &bar,
+        |&r| -> Result<Vec<SavedFit>> {
             let data = draw_data(problem, &mut stream(2 * r as u64));
-            let fits = PRIORS
+            PRIORS
                 .iter()
                 .map(|&kind| {
                     let rng = stream(2 * r as u64 + 1);
-                    fit_one(problem, &data, kind, &params, args.sweeps, r, rng)
+                    fit_one(problem, &data, kind, &params, args.sweeps, r, rng).map(SavedFit::new)
                 })
                 .collect::<Result<Vec<_>>>()
-                .with_context(|| format!("repeat {r}"))?;
-            bar.inc(1);
-            Ok(RepeatResult { data, fits })
-        })
-        .collect::<Result<Vec<_>>>()?;
+                .with_context(|| format!("repeat {r}"))
+        },
+    )?;
     bar.finish_and_clear();
+    // The data sets are drawn again (cheap, and the same from the same stream).
+    let results: Vec<RepeatResult> = saved
+        .into_par_iter()
+        .enumerate()
+        .map(|(r, fits)| RepeatResult {
+            data: draw_data(problem, &mut stream(2 * r as u64)),
+            fits: fits.into_iter().map(SavedFit::into_record).collect(),
+        })
+        .collect();
 
     let means = problem.means();
     let sizes = problem.sizes();
@@ -524,7 +576,6 @@ pub fn run(ctx: &Context, problem: Problem, args: Args) -> Result<()> {
             per_sweep_big_clusters: per_sweep(&fits, |f| &f.big_trace),
             fits: fits.iter().map(|&f| f.clone()).collect(),
         };
-        draw_figures(&out, problem, kind, &s, med_fit, med_data, args.repeats)?;
         summaries.push(s);
     }
 
@@ -549,6 +600,14 @@ pub fn run(ctx: &Context, problem: Problem, args: Args) -> Result<()> {
     io::write_json(&out.join("summary.json"), &summary)?;
     let md = markdown(&summary);
     io::write_bytes(&out.join("summary.md"), md.as_bytes())?;
+    let mut report = report_head(&summary)?;
+    for (pi, (&kind, s)) in PRIORS.iter().zip(&summary.priors).enumerate() {
+        let med = &results[s.median_repeat];
+        report_prior(&mut report, s);
+        let (fit, data) = (&med.fits[pi], &med.data);
+        draw_figures(&out, problem, kind, s, fit, data, args.repeats, &mut report)?;
+    }
+    report.write(&out.join("report.html"))?;
     print!("{}", short_report(&summary, &out));
     Ok(())
 }
@@ -579,6 +638,9 @@ fn command_line(problem: Problem, args: &Args) -> String {
     s
 }
 
+/// Draws the trace and the scatter of the median repeat of one prior, as PNG
+/// files in `out` and as inline SVG in `report`.
+#[allow(clippy::too_many_arguments)]
 fn draw_figures(
     out: &Path,
     problem: Problem,
@@ -587,6 +649,7 @@ fn draw_figures(
     med_fit: &FitRecord,
     med_data: &DataSet,
     repeats: usize,
+    report: &mut Report,
 ) -> Result<()> {
     let n_true = problem.means().len() as f64;
     let band = |label: &str, colour, q: &Quartiles| Band {
@@ -636,6 +699,10 @@ fn draw_figures(
         ],
     };
     plot::save(&out.join(format!("trace-{}.png", kind.name())), &fig)?;
+    report.figure(
+        "Adjusted Rand index and number of clusters per sweep: median and quartiles over the repeats.",
+        &fig,
+    )?;
     let markers: Vec<[f64; 2]> = problem.means().iter().map(|m| [m[0], m[1]]).collect();
     let title = format!(
         "{}, {} prior: repeat {} (median ARI {:.3})",
@@ -644,14 +711,132 @@ fn draw_figures(
         med_fit.repeat,
         med_fit.final_ari
     );
-    crate::commands::cluster::draw_clusters(
-        &out.join(format!("scatter-{}.png", kind.name())),
-        &med_data.points,
-        &med_fit.labels,
-        med_fit.mixture.as_ref().expect("the fit's mixture"),
-        title,
-        &markers,
-    )
+    let mixture = med_fit.detail.mixture.as_ref().ok_or_else(|| {
+        anyhow::anyhow!(
+            "repeat {} has no fitted mixture (a damaged checkpoint?); run without --resume",
+            med_fit.repeat
+        )
+    })?;
+    let scatter = |path: &Path| {
+        crate::commands::cluster::draw_clusters(
+            path,
+            &med_data.points,
+            &med_fit.detail.labels,
+            mixture,
+            title.clone(),
+            &markers,
+        )
+    };
+    scatter(&out.join(format!("scatter-{}.png", kind.name())))?;
+    let dir = tempfile::tempdir().context("cannot create a temporary directory for a figure")?;
+    let svg = dir.path().join("scatter.svg");
+    scatter(&svg)?;
+    let text = std::fs::read_to_string(&svg).context("cannot read back a rendered figure")?;
+    report.svg(
+        "The median-ARI repeat: points coloured by cluster, 2-sigma ellipses of the components, \
+         true means as crosses.",
+        &text,
+    );
+    Ok(())
+}
+
+/// The report's title, settings, command line and summary table.
+fn report_head(s: &Summary) -> Result<Report> {
+    let k = s.true_means.len();
+    let mut r = Report::new(&format!(
+        "{}: Dirichlet-process mixture clustering (thesis 5.1, 6.{})",
+        s.experiment,
+        if s.d == 2 { 1 } else { 2 }
+    ));
+    r.key_values(&[
+        ("points", format!("{} in {} dimensions", s.n, s.d)),
+        ("true means", format!("{:?}", s.true_means)),
+        ("cluster sizes", format!("{:?}", s.cluster_sizes)),
+        ("repeats", s.repeats.to_string()),
+        ("Gibbs sweeps per fit", s.sweeps.to_string()),
+        ("seed", s.seed.to_string()),
+        ("random numbers", s.rng.to_string()),
+        ("reported state", s.estimate.to_string()),
+    ]);
+    r.code(&s.command);
+    r.paragraph("Sampler settings:");
+    r.code(
+        &serde_json::to_string_pretty(&serde_json::json!({
+            "concentration": s.concentration,
+            "gibbs": s.gibbs,
+        }))
+        .context("cannot write the settings")?,
+    );
+    let rows: Vec<Vec<String>> = s
+        .priors
+        .iter()
+        .map(|p| {
+            vec![
+                p.prior.to_string(),
+                format!("{:.4} ({:.4}-{:.4})", p.median_ari, p.ari_q1, p.ari_q3),
+                format!("{:.4}", p.min_ari),
+                format!("{} / {}", p.right_k, p.repeats),
+                p.median_total_clusters.to_string(),
+                fmt_vec(&p.median_repeat_max_err_sample, 3),
+            ]
+        })
+        .collect();
+    r.table(
+        &[
+            "prior",
+            "median ARI (IQR)",
+            "min ARI",
+            &format!("repeats with {k} clusters > 5%"),
+            "median all clusters",
+            "max abs(recovered - sample mean) per coordinate, median repeat",
+        ],
+        &rows,
+    );
+    Ok(r)
+}
+
+/// One prior's section of the report (the figures follow).
+fn report_prior(r: &mut Report, p: &PriorSummary) {
+    r.heading(&format!("Prior {}: {}", p.prior, p.prior_description));
+    r.paragraph(&format!(
+        "Number of clusters with more than 5% of the points (clusters: repeats): {}. \
+         Median over repeats of the largest abs(recovered - sample mean): {:.4}.",
+        p.big_clusters_histogram
+            .iter()
+            .map(|(c, n)| format!("{c}: {n}"))
+            .collect::<Vec<_>>()
+            .join(", "),
+        p.median_over_repeats_max_err_sample
+    ));
+    r.paragraph(&format!(
+        "Means in the median-ARI repeat (repeat {}, ARI {:.4}):",
+        p.median_repeat, p.median_repeat_ari
+    ));
+    let rows: Vec<Vec<String>> = p
+        .median_repeat_means
+        .iter()
+        .map(|m| {
+            vec![
+                m.cluster.to_string(),
+                m.size.to_string(),
+                fmt_vec(&m.true_mean, 0),
+                fmt_vec(&m.sample_mean, 4),
+                fmt_vec(&m.recovered_mean, 4),
+                m.component.to_string(),
+            ]
+        })
+        .collect();
+    r.table(
+        &[
+            "cluster",
+            "points",
+            "true mean",
+            "sample mean",
+            "recovered mean",
+            "component",
+        ],
+        &rows,
+    );
 }
 
 fn write_repeats_csv(path: &Path, s: &Summary) -> Result<()> {
