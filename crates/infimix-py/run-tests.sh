@@ -24,9 +24,10 @@ export PYO3_PYTHON="$venv/bin/python"
 cargo clippy --locked --all-targets -- -D warnings
 
 echo "== infimix-py: maturin build, pip install"
-rm -rf target/wheels
-"$venv/bin/maturin" build --release --locked --quiet --interpreter "$venv/bin/python"
-"$venv/bin/python" -m pip install --quiet --disable-pip-version-check --no-deps target/wheels/infimix-*.whl
+wheels=$(mktemp -d)
+"$venv/bin/maturin" build --release --locked --quiet --interpreter "$venv/bin/python" --out "$wheels"
+"$venv/bin/python" -m pip install --quiet --disable-pip-version-check --no-deps --force-reinstall "$wheels"/infimix-*.whl
+rm -rf "$wheels"
 
 echo "== infimix-py: pytest"
 # `import infimix` is the installed wheel (the sources are under python/, not on sys.path).
