@@ -12,6 +12,7 @@
 
 use crate::commands::Context;
 use crate::plot::{self, Figure, colour};
+use crate::report::Report;
 use crate::{io, progress};
 use anyhow::{Context as _, Result, anyhow, bail};
 use clap::Parser;
@@ -23,8 +24,7 @@ use infimix::search::algorithms::build;
 use infimix::search::ask_tell::{AskTell, Solution};
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
@@ -39,7 +39,10 @@ pub const DEFAULT_ALGORITHMS: &str =
 in one harness: Himmelblau over --seeds seeds (optima found at |f| <= 1e-4 within 0.1, \
 evaluations needed to find all four, --budget evaluations) and CEC 2013 problems --problems \
 over --runs runs each (peak ratio at 1e-4, each run spends the problem's MaxFEs). Writes \
-comparison.md, comparison.json and figures/comparison-himmelblau.png under --out.\n\n\
+comparison.md, comparison.json, report.html, CSV files and figures/comparison-himmelblau.png \
+under --out.\n\n\
+Every finished run is saved to OUT/checkpoint.json; --resume continues a killed \
+experiment to the results of an uninterrupted one.\n\n\
 Example:\n  infimix experiment comparison --runs 10 --out docs"
 )]
 pub struct Args {
@@ -64,13 +67,19 @@ pub struct Args {
     /// Directory of the CEC 2013 data files (needed for problems 11..20).
     #[arg(long, value_name = "DIR")]
     pub cec_data: Option<PathBuf>,
-    /// Output directory: comparison.md, comparison.json, figures/comparison-*.png.
+    /// Output directory: comparison.md, comparison.json, report.html,
+    /// himmelblau.csv, cec2013.csv, figures/comparison-*.png.
     #[arg(long, default_value = "out/comparison")]
     pub out: PathBuf,
+    /// Continue after a crash or a kill: the runs already saved in
+    /// OUT/checkpoint.json (written after every run) are not run again, and the
+    /// results are those of an uninterrupted experiment.
+    #[arg(long)]
+    pub resume: bool,
 }
 
 /// One Himmelblau run.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 struct HimmelblauRun {
     algorithm: String,
     seed: u64,
@@ -89,7 +98,7 @@ struct HimmelblauRun {
 }
 
 /// One CEC 2013 run.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 struct CecRun {
     algorithm: String,
     problem: usize,
@@ -337,64 +346,71 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
     let pool = crate::commands::solve::pool(args.threads)?;
     let started = std::time::Instant::now();
 
-    // Himmelblau.
-    let jobs: Vec<(usize, u64)> = (0..algos.len())
-        .flat_map(|a| (0..args.seeds).map(move |s| (a, s)))
+    // Himmelblau's runs, then CEC 2013's; a failed run is recorded as such.
+    let jobs: Vec<Job> = (0..algos.len())
+        .flat_map(|a| (0..args.seeds).map(move |s| Job::Himmelblau(a, s)))
+        .chain((0..algos.len()).flat_map(|a| {
+            (0..instances.len()).flat_map(move |i| (0..args.runs).map(move |r| Job::Cec(a, i, r)))
+        }))
         .collect();
-    let bar = progress::bar(jobs.len() as u64, "himmelblau", ctx.quiet);
-    let hb: Vec<HimmelblauRun> = pool.install(|| {
-        jobs.par_iter()
-            .map(|&(a, s)| {
-                let r =
-                    himmelblau_run(&algos[a], s, args.budget).unwrap_or_else(|e| HimmelblauRun {
-                        algorithm: algos[a].clone(),
-                        seed: s,
-                        found: 0,
-                        evaluations_to_all: None,
-                        evaluations: 0,
-                        trace: vec![(0, 0)],
-                        seconds: 0.0,
-                        error: Some(format!("{e:#}")),
-                    });
-                bar.inc(1);
-                r
-            })
-            .collect::<Vec<_>>()
+    let bar = progress::bar(jobs.len() as u64, "runs", ctx.quiet);
+    let key = serde_json::json!({
+        "algorithms": algos,
+        "seeds": args.seeds,
+        "budget": args.budget,
+        "problems": problems,
+        "runs": args.runs,
     });
-    bar.finish_and_clear();
-    let hb_seconds = started.elapsed().as_secs_f64();
-
-    // CEC 2013.
-    let jobs: Vec<(usize, usize, usize)> = (0..algos.len())
-        .flat_map(|a| {
-            (0..instances.len()).flat_map(move |i| (0..args.runs).map(move |r| (a, i, r)))
-        })
-        .collect();
-    let bar = progress::bar(jobs.len() as u64, "cec2013", ctx.quiet);
-    let cec: Vec<CecRun> = pool.install(|| {
-        jobs.par_iter()
-            .map(|&(a, i, r)| {
-                let s = cec_run(&algos[a], &instances[i], r).unwrap_or_else(|e| CecRun {
-                    algorithm: algos[a].clone(),
-                    problem: instances[i].problem(),
-                    run: r,
-                    evaluations: 0,
-                    found: vec![0; ACCURACY_LEVELS.len()],
-                    seconds: 0.0,
-                    error: Some(format!("{e:#}")),
-                });
-                bar.inc(1);
-                s
-            })
-            .collect::<Vec<_>>()
-    });
+    let all = pool.install(|| {
+        super::run_resumable(
+            &args.out.join("checkpoint.json"),
+            args.resume,
+            "experiment comparison",
+            key,
+            &jobs,
+            &bar,
+            |&job| -> Result<JobRun> {
+                Ok(match job {
+                    Job::Himmelblau(a, s) => JobRun::Himmelblau(
+                        himmelblau_run(&algos[a], s, args.budget).unwrap_or_else(|e| {
+                            HimmelblauRun {
+                                algorithm: algos[a].clone(),
+                                seed: s,
+                                found: 0,
+                                evaluations_to_all: None,
+                                evaluations: 0,
+                                trace: vec![(0, 0)],
+                                seconds: 0.0,
+                                error: Some(format!("{e:#}")),
+                            }
+                        }),
+                    ),
+                    Job::Cec(a, i, r) => {
+                        JobRun::Cec(cec_run(&algos[a], &instances[i], r).unwrap_or_else(|e| {
+                            CecRun {
+                                algorithm: algos[a].clone(),
+                                problem: instances[i].problem(),
+                                run: r,
+                                evaluations: 0,
+                                found: vec![0; ACCURACY_LEVELS.len()],
+                                seconds: 0.0,
+                                error: Some(format!("{e:#}")),
+                            }
+                        }))
+                    }
+                })
+            },
+        )
+    })?;
     bar.finish_and_clear();
     let wall = started.elapsed().as_secs_f64();
-
-    let md = report(
-        &args, &algos, &instances, &hb, &cec, hb_seconds, wall, &pool,
-    )?;
-    io::write_bytes(&args.out.join("comparison.md"), md.as_bytes())?;
+    let (mut hb, mut cec) = (Vec::new(), Vec::new());
+    for r in all {
+        match r {
+            JobRun::Himmelblau(h) => hb.push(h),
+            JobRun::Cec(c) => cec.push(c),
+        }
+    }
 
     // The figure.
     let grid: Vec<usize> = (0..=200).map(|i| i * args.budget / 200).collect();
@@ -412,22 +428,24 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
             )
         })
         .collect();
+    let fig = LineFigure {
+        title: format!(
+            "Himmelblau: optima found (|f| <= 1e-4 within 0.1), mean over {} seeds",
+            args.seeds
+        ),
+        x_desc: "evaluations".into(),
+        y_desc: "optima found (of 4)".into(),
+        x_max: args.budget as f64,
+        y_max: 4.2,
+        series,
+    };
     if args.seeds > 0 {
-        plot::save(
-            &args.out.join("figures/comparison-himmelblau.png"),
-            &LineFigure {
-                title: format!(
-                    "Himmelblau: optima found (|f| <= 1e-4 within 0.1), mean over {} seeds",
-                    args.seeds
-                ),
-                x_desc: "evaluations".into(),
-                y_desc: "optima found (of 4)".into(),
-                x_max: args.budget as f64,
-                y_max: 4.2,
-                series,
-            },
-        )?;
+        plot::save(&args.out.join("figures/comparison-himmelblau.png"), &fig)?;
     }
+    let (md, html) = report(&args, &algos, &instances, &hb, &cec, wall, &pool, &fig)?;
+    io::write_bytes(&args.out.join("comparison.md"), md.as_bytes())?;
+    html.write(&args.out.join("report.html"))?;
+    write_csvs(&args, &hb, &cec)?;
     #[derive(Serialize)]
     struct Out<'a> {
         algorithms: &'a [String],
@@ -458,6 +476,77 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
     Ok(())
 }
 
+/// A run of the comparison: (algorithm, seed) on Himmelblau or (algorithm,
+/// problem, run) on CEC 2013, indices into the lists of the command line.
+#[derive(Debug, Clone, Copy)]
+enum Job {
+    Himmelblau(usize, u64),
+    Cec(usize, usize, usize),
+}
+
+/// The result of a [`Job`].
+#[derive(Debug, Clone, Serialize, Deserialize)]
+enum JobRun {
+    Himmelblau(HimmelblauRun),
+    Cec(CecRun),
+}
+
+/// OUT/himmelblau.csv and OUT/cec2013.csv: one row per run.
+fn write_csvs(args: &Args, hb: &[HimmelblauRun], cec: &[CecRun]) -> Result<()> {
+    let opt = |v: Option<usize>| v.map_or(String::new(), |v| v.to_string());
+    let rows: Vec<Vec<String>> = hb
+        .iter()
+        .map(|r| {
+            vec![
+                r.algorithm.clone(),
+                r.seed.to_string(),
+                r.found.to_string(),
+                opt(r.evaluations_to_all),
+                r.evaluations.to_string(),
+                format!("{:.3}", r.seconds),
+                r.error.clone().unwrap_or_default(),
+            ]
+        })
+        .collect();
+    io::write_csv(
+        &args.out.join("himmelblau.csv"),
+        &[
+            "algorithm",
+            "seed",
+            "optima_found",
+            "evaluations_to_all",
+            "evaluations",
+            "seconds",
+            "error",
+        ],
+        &rows,
+    )?;
+    let levels: Vec<String> = ACCURACY_LEVELS
+        .iter()
+        .map(|e| format!("found_at_{e:e}"))
+        .collect();
+    let mut header = vec!["algorithm", "problem", "run", "evaluations"];
+    header.extend(levels.iter().map(String::as_str));
+    header.extend(["seconds", "error"]);
+    let rows: Vec<Vec<String>> = cec
+        .iter()
+        .map(|r| {
+            let mut row = vec![
+                r.algorithm.clone(),
+                r.problem.to_string(),
+                r.run.to_string(),
+                r.evaluations.to_string(),
+            ];
+            row.extend(r.found.iter().map(|f| f.to_string()));
+            row.push(format!("{:.3}", r.seconds));
+            row.push(r.error.clone().unwrap_or_default());
+            row
+        })
+        .collect();
+    io::write_csv(&args.out.join("cec2013.csv"), &header, &rows)
+}
+
+/// comparison.md and report.html: the same tables.
 #[allow(clippy::too_many_arguments)]
 fn report(
     args: &Args,
@@ -465,41 +554,69 @@ fn report(
     instances: &[Cec2013],
     hb: &[HimmelblauRun],
     cec: &[CecRun],
-    hb_seconds: f64,
     wall: f64,
     pool: &rayon::ThreadPool,
-) -> Result<String> {
-    let mut md = String::new();
-    writeln!(md, "# Baselines against the infinite mixture\n")?;
-    writeln!(
-        md,
-        "Generated by `infimix experiment comparison --algos {} --seeds {} --budget {} --problems {} \
---runs {} --out {}` ({} threads, wall time {:.0} s, of which Himmelblau {:.0} s). Every algorithm \
-runs with its defaults and the seed of the run; the scorer re-evaluates the points each \
-algorithm reports (not counted in the budget), as the CEC 2013 reference code does.\n",
+    fig: &LineFigure,
+) -> Result<(String, Report)> {
+    let mut html = Report::new("Baselines against the infinite mixture");
+    let command = format!(
+        "infimix experiment comparison --algos {} --seeds {} --budget {} --problems {} --runs {} --out {}",
         args.algos,
         args.seeds,
         args.budget,
         args.problems,
         args.runs,
-        args.out.display(),
+        args.out.display()
+    );
+    let run_seconds = |v: &mut dyn Iterator<Item = f64>| v.sum::<f64>();
+    let hb_seconds = run_seconds(&mut hb.iter().map(|r| r.seconds));
+    let cec_seconds = run_seconds(&mut cec.iter().map(|r| r.seconds));
+    let mut md = String::new();
+    writeln!(md, "# Baselines against the infinite mixture\n")?;
+    writeln!(
+        md,
+        "Generated by `{command}` ({} threads, wall time {wall:.0} s; the runs took {hb_seconds:.0} s \
+on Himmelblau and {cec_seconds:.0} s on CEC 2013, summed over threads). Every algorithm \
+runs with its defaults and the seed of the run; the scorer re-evaluates the points each \
+algorithm reports (not counted in the budget), as the CEC 2013 reference code does.\n",
         pool.current_num_threads(),
-        wall,
-        hb_seconds
     )?;
+    html.key_values(&[
+        ("algorithms", algos.join(", ")),
+        ("Himmelblau seeds per algorithm", args.seeds.to_string()),
+        ("Himmelblau budget per run", args.budget.to_string()),
+        ("CEC 2013 problems", args.problems.clone()),
+        (
+            "CEC 2013 runs per problem (run r: seed r)",
+            args.runs.to_string(),
+        ),
+        ("threads", pool.current_num_threads().to_string()),
+        ("wall time of this invocation", format!("{wall:.0} s")),
+    ]);
+    html.code(&command);
+    html.paragraph(
+        "Every algorithm runs with its defaults and the seed of the run; the scorer re-evaluates the \
+points each algorithm reports (not counted in the budget), as the CEC 2013 reference code does.",
+    );
     if args.seeds > 0 {
-        writeln!(md, "## Himmelblau\n")?;
-        writeln!(
-            md,
+        let intro = format!(
             "{} seeds per algorithm, at most {} evaluations per run; a run also ends when the \
 algorithm reports its own stop reason (converged, flat rewards, iteration limit). A zero of \
-Himmelblau is found when a reported point lies within 0.1 of it with |f| <= 1e-4.\n",
+Himmelblau is found when a reported point lies within 0.1 of it with |f| <= 1e-4.",
             args.seeds, args.budget
-        )?;
-        writeln!(
-            md,
-            "| algorithm | mean optima found | runs with >= 2 | runs with all 4 | median evaluations to all 4 | max evaluations to all 4 | mean evaluations used | mean s / run |\n|---|---|---|---|---|---|---|---|"
-        )?;
+        );
+        writeln!(md, "## Himmelblau\n\n{intro}\n")?;
+        let header = [
+            "algorithm",
+            "mean optima found",
+            "runs with >= 2",
+            "runs with all 4",
+            "median evaluations to all 4",
+            "max evaluations to all 4",
+            "mean evaluations used",
+            "mean s / run",
+        ];
+        let mut rows = Vec::new();
         for a in algos {
             let mine: Vec<&HimmelblauRun> = hb.iter().filter(|r| &r.algorithm == a).collect();
             let n = mine.len().max(1) as f64;
@@ -509,46 +626,58 @@ Himmelblau is found when a reported point lies within 0.1 of it with |f| <= 1e-4
             let mut ev: Vec<usize> = mine.iter().filter_map(|r| r.evaluations_to_all).collect();
             let max = ev.iter().max().copied();
             let med = median(&mut ev);
-            writeln!(
-                md,
-                "| {a} | {mean:.2} | {two} / {} | {all} / {} | {} | {} | {:.0} | {:.3} |",
-                mine.len(),
-                mine.len(),
+            rows.push(vec![
+                a.clone(),
+                format!("{mean:.2}"),
+                format!("{two} / {}", mine.len()),
+                format!("{all} / {}", mine.len()),
                 med.map_or("-".into(), |v| v.to_string()),
                 max.map_or("-".into(), |v| v.to_string()),
-                mine.iter().map(|r| r.evaluations as f64).sum::<f64>() / n,
-                mine.iter().map(|r| r.seconds).sum::<f64>() / n,
-            )?;
+                format!(
+                    "{:.0}",
+                    mine.iter().map(|r| r.evaluations as f64).sum::<f64>() / n
+                ),
+                format!("{:.3}", mine.iter().map(|r| r.seconds).sum::<f64>() / n),
+            ]);
         }
+        md_table(&mut md, &header, &rows)?;
+        let note = "\"runs with all 4\" counts runs that found all four at some point and still \
+report them at the end; the evaluations to all 4 are over the runs that ever found all four.";
         writeln!(
             md,
-            "\n\"runs with all 4\" counts runs that found all four at some point and still report \
-them at the end; the evaluations to all 4 are over the runs that ever found all four.\n"
+            "\n{note}\n\n![optima found against evaluations](figures/comparison-himmelblau.png)\n"
         )?;
-        writeln!(
-            md,
-            "![optima found against evaluations](figures/comparison-himmelblau.png)\n"
+        html.heading("Himmelblau");
+        html.paragraph(&intro);
+        html.table(&header, &rows);
+        html.paragraph(note);
+        html.figure(
+            "Optima found against evaluations, mean over the seeds, per algorithm.",
+            fig,
         )?;
     }
     if !instances.is_empty() {
         let l4 = ACCURACY_LEVELS.iter().position(|&e| e == 1e-4).unwrap_or(3);
-        writeln!(md, "## CEC 2013 niching problems\n")?;
-        writeln!(
-            md,
+        let intro = format!(
             "{} runs per problem and algorithm (run r uses seed r), each spending the problem's \
 MaxFEs (the algorithms' own stop rules are ignored, as the protocol asks; `dp-reps-thesis` ends \
 after its 100 iterations). Peak ratio at accuracy 1e-4 (the benchmark's headline level), \
-scored by the official procedure on the reported points.\n",
+scored by the official procedure on the reported points.",
             args.runs
-        )?;
-        write!(md, "| algorithm |")?;
-        for p in instances {
-            write!(md, " P{} ({}) |", p.problem(), p.n_global_optima())?;
-        }
-        writeln!(md, " mean PR | mean SR | mean s / run |")?;
-        writeln!(md, "|---|{}---|---|---|", "---|".repeat(instances.len()))?;
+        );
+        writeln!(md, "## CEC 2013 niching problems\n\n{intro}\n")?;
+        let heads: Vec<String> = std::iter::once("algorithm".to_string())
+            .chain(
+                instances
+                    .iter()
+                    .map(|p| format!("P{} ({})", p.problem(), p.n_global_optima())),
+            )
+            .chain(["mean PR", "mean SR", "mean s / run"].map(String::from))
+            .collect();
+        let header: Vec<&str> = heads.iter().map(String::as_str).collect();
+        let mut rows = Vec::new();
         for a in algos {
-            write!(md, "| {a} |")?;
+            let mut row = vec![a.clone()];
             let (mut prs, mut srs) = (Vec::new(), Vec::new());
             let mut secs = Vec::new();
             for p in instances {
@@ -562,23 +691,30 @@ scored by the official procedure on the reported points.\n",
                 secs.extend(mine.iter().map(|r| r.seconds));
                 prs.push(pr);
                 srs.push(sr);
-                write!(md, " {pr:.3} |")?;
+                row.push(format!("{pr:.3}"));
             }
             let k = prs.len() as f64;
-            writeln!(
-                md,
-                " **{:.3}** | {:.3} | {:.2} |",
-                prs.iter().sum::<f64>() / k,
-                srs.iter().sum::<f64>() / k,
+            row.push(format!("**{:.3}**", prs.iter().sum::<f64>() / k));
+            row.push(format!("{:.3}", srs.iter().sum::<f64>() / k));
+            row.push(format!(
+                "{:.2}",
                 secs.iter().sum::<f64>() / secs.len().max(1) as f64
-            )?;
+            ));
+            rows.push(row);
         }
-        writeln!(
-            md,
-            "\nColumn headers give the problem and its number of global optima. The peak ratio \
+        md_table(&mut md, &header, &rows)?;
+        let note = "Column headers give the problem and its number of global optima. The peak ratio \
 of a problem is the mean fraction of its global optima found per run; SR is the fraction of \
-runs that found all of them. The other accuracy levels are in comparison.json.\n"
-        )?;
+runs that found all of them. The other accuracy levels are in comparison.json and cec2013.csv.";
+        writeln!(md, "\n{note}\n")?;
+        html.heading("CEC 2013 niching problems");
+        html.paragraph(&intro);
+        let plain: Vec<Vec<String>> = rows
+            .iter()
+            .map(|r| r.iter().map(|c| c.replace("**", "")).collect())
+            .collect();
+        html.table(&header, &plain);
+        html.paragraph(note);
     }
     let failed: Vec<String> = hb
         .iter()
@@ -587,15 +723,29 @@ runs that found all of them. The other accuracy levels are in comparison.json.\n
         .collect();
     if failed.is_empty() {
         writeln!(md, "Every run completed without error.")?;
+        html.paragraph("Every run completed without error.");
     } else {
-        writeln!(
-            md,
-            "## Failed runs\n\n{} runs ended with an error and count as finding nothing:\n",
+        let intro = format!(
+            "{} runs ended with an error and count as finding nothing:",
             failed.len()
-        )?;
+        );
+        writeln!(md, "## Failed runs\n\n{intro}\n")?;
         for e in &failed {
             writeln!(md, "- {e}")?;
         }
+        html.heading("Failed runs");
+        html.paragraph(&intro);
+        html.code(&failed.join("\n"));
     }
-    Ok(md)
+    Ok((md, html))
+}
+
+/// A Markdown table.
+fn md_table(md: &mut String, header: &[&str], rows: &[Vec<String>]) -> Result<()> {
+    writeln!(md, "| {} |", header.join(" | "))?;
+    writeln!(md, "|{}", "---|".repeat(header.len()))?;
+    for r in rows {
+        writeln!(md, "| {} |", r.join(" | "))?;
+    }
+    Ok(())
 }
