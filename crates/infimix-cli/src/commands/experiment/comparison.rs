@@ -640,7 +640,7 @@ Himmelblau is found when a reported point lies within 0.1 of it with |f| <= 1e-4
                 format!("{:.3}", mine.iter().map(|r| r.seconds).sum::<f64>() / n),
             ]);
         }
-        md_table(&mut md, &header, &rows)?;
+        super::md_table(&mut md, &header, &rows)?;
         let note = "\"runs with all 4\" counts runs that found all four at some point and still \
 report them at the end; the evaluations to all 4 are over the runs that ever found all four.";
         writeln!(
@@ -702,7 +702,7 @@ scored by the official procedure on the reported points.",
             ));
             rows.push(row);
         }
-        md_table(&mut md, &header, &rows)?;
+        super::md_table(&mut md, &header, &rows)?;
         let note = "Column headers give the problem and its number of global optima. The peak ratio \
 of a problem is the mean fraction of its global optima found per run; SR is the fraction of \
 runs that found all of them. The other accuracy levels are in comparison.json and cec2013.csv.";
@@ -738,14 +738,4 @@ runs that found all of them. The other accuracy levels are in comparison.json an
         html.code(&failed.join("\n"));
     }
     Ok((md, html))
-}
-
-/// A Markdown table.
-fn md_table(md: &mut String, header: &[&str], rows: &[Vec<String>]) -> Result<()> {
-    writeln!(md, "| {} |", header.join(" | "))?;
-    writeln!(md, "|{}", "---|".repeat(header.len()))?;
-    for r in rows {
-        writeln!(md, "| {} |", r.join(" | "))?;
-    }
-    Ok(())
 }

@@ -19,6 +19,7 @@ use indicatif::ProgressBar;
 use rayon::prelude::*;
 use serde::Serialize;
 use serde::de::DeserializeOwned;
+use std::fmt::Write as _;
 use std::path::Path;
 
 /// The experiments.
@@ -116,6 +117,16 @@ where
         .enumerate()
         .map(|(i, r)| r.ok_or_else(|| anyhow!("run {i} is missing from the checkpoint")))
         .collect()
+}
+
+/// Appends a Markdown table to `md`.
+pub fn md_table(md: &mut String, header: &[&str], rows: &[Vec<String>]) -> std::fmt::Result {
+    writeln!(md, "| {} |", header.join(" | "))?;
+    writeln!(md, "|{}", "---|".repeat(header.len()))?;
+    for r in rows {
+        writeln!(md, "| {} |", r.join(" | "))?;
+    }
+    Ok(())
 }
 
 #[cfg(test)]

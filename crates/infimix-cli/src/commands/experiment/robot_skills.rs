@@ -7,6 +7,7 @@
 
 use crate::commands::Context;
 use crate::commands::solve::pool;
+use crate::report::Report;
 use crate::robot_plot::{Path, RobotFigure, RobotPanel, Scene};
 use crate::{io, plot, progress};
 use anyhow::{Context as _, Result, bail};
@@ -18,8 +19,7 @@ use infimix::search::algorithms::{build, is_known};
 use infimix::search::ask_tell::AskTell;
 use infimix::search::dp_reps::{DpReps, DpRepsParams};
 use infimix::search::driver::{RunOptions, run};
-use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
@@ -29,8 +29,10 @@ use std::path::PathBuf;
     long_about = "dp-reps against reps, hireps and ladips on robot-skill tasks with \
 several solution classes: arm-reach (2 links: elbow up / down), via-obstacle (10 DMP \
 parameters, pass left / right) and via-obstacle:2 (20 parameters, four classes), and \
-arm-reach:5 (a continuum of solutions). Writes summary.md, runs.json and one figure per \
-task (seed 0) to --out.\n\n\
+arm-reach:5 (a continuum of solutions). Writes summary.md, runs.json, runs.csv, report.html \
+and one figure per task (seed 0) to --out; every finished run is saved to \
+OUT/checkpoint.json, and --resume continues a killed experiment to the results of an \
+uninterrupted one.\n\n\
 Algorithms: any of `infimix solve`'s, plus dp-reps-hd: dp-reps with samples_per_component = \
 max(20, 2 d (d + 3)), stop_after_empty_explorations = 8 and explore_doublings = 1 (see \
 docs/robot-skills.md)."
@@ -59,6 +61,11 @@ pub struct Args {
     /// Worker threads (runs go in parallel, one run per thread; default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Continue after a crash or a kill: the runs already saved in
+    /// OUT/checkpoint.json (written after every run) are not run again, and the
+    /// results are those of an uninterrupted experiment.
+    #[arg(long)]
+    pub resume: bool,
 }
 
 /// A class counts as found when a reported solution in it is within this of the
@@ -230,7 +237,7 @@ fn dp_reps(task: &Task, seed: u64, hd: bool) -> Result<Box<dyn AskTell>> {
 }
 
 /// A reported solution, evaluated and classified.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 struct SolutionRecord {
     x: Vec<f64>,
     /// The reward at `x` (evaluated again for scoring; not counted in the budget).
@@ -239,7 +246,7 @@ struct SolutionRecord {
 }
 
 /// One run.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 struct RunRecord {
     task: String,
     algorithm: String,
@@ -354,38 +361,64 @@ pub fn run_robot_skills(ctx: &Context, args: Args) -> Result<()> {
         })
         .collect();
     let bar = progress::bar(jobs.len() as u64, "runs", ctx.quiet);
+    let key = serde_json::json!({
+        "seeds": args.seeds,
+        "algos": args.algos,
+        "tasks": args.tasks,
+    });
     let runs: Vec<RunRecord> = pool(args.threads)?.install(|| {
-        jobs.par_iter()
-            .map(|&(ti, algo, seed)| {
+        super::run_resumable(
+            &args.out.join("checkpoint.json"),
+            args.resume,
+            "experiment robot-skills",
+            key,
+            &jobs,
+            &bar,
+            |&(ti, algo, seed)| {
                 let (name, task) = &tasks[ti];
-                let r = one_run(task, name, algo, seed);
-                bar.inc(1);
-                r
-            })
-            .collect::<Result<_>>()
+                one_run(task, name, algo, seed)
+            },
+        )
     })?;
     bar.finish_and_clear();
 
     let mut md = String::new();
-    writeln!(md, "# Robot-skill tasks: every solution class\n")?;
-    writeln!(
-        md,
-        "Command: `infimix experiment robot-skills --seeds {} --algos {} --tasks {}`. \
-         Budgets: arm-reach 50 000, arm-reach:N 100 000, via-obstacle 200 000, via-obstacle:2 \
+    let title = "Robot-skill tasks: every solution class";
+    let command = format!(
+        "infimix experiment robot-skills --seeds {} --algos {} --tasks {}",
+        args.seeds,
+        args.algos.join(","),
+        args.tasks.join(",")
+    );
+    let protocol = format!(
+        "Budgets: arm-reach 50 000, arm-reach:N 100 000, via-obstacle 200 000, via-obstacle:2 \
          400 000 evaluations; a run also stops when its algorithm reports a stop reason. \
          A class is found when a reported solution lies in it within {FOUND_TOLERANCE:e} of the \
          class's best reward (via-obstacle) or of the closed form in joint space (arm-reach); \
          a reported solution that finds no class is poor. Best rewards are medians over the \
          runs that reported a solution in the class. \
-         Times are wall-clock seconds of one run on one thread.\n",
-        args.seeds,
-        args.algos.join(","),
-        args.tasks.join(",")
-    )?;
+         Times are wall-clock seconds of one run on one thread."
+    );
+    writeln!(md, "# {title}\n")?;
+    writeln!(md, "Command: `{command}`. {protocol}\n")?;
+    let mut report = Report::new(title);
+    report.key_values(&[
+        (
+            "seeds per task and algorithm",
+            format!("0 .. {}", args.seeds - 1),
+        ),
+        ("algorithms", args.algos.join(", ")),
+        ("tasks", args.tasks.join(", ")),
+    ]);
+    report.code(&command);
+    report.paragraph(&protocol);
     for (name, task) in &tasks {
         let p = task.problem();
         let k = task.class_count();
-        writeln!(md, "## {name} ({} parameters)\n", p.dim())?;
+        let heading = format!("{name} ({} parameters)", p.dim());
+        writeln!(md, "## {heading}\n")?;
+        report.heading(&heading);
+        let mut header: Vec<String>;
         if task.scored() {
             let refs: Vec<String> = (0..k)
                 .map(|c| {
@@ -393,27 +426,43 @@ pub fn run_robot_skills(ctx: &Context, args: Args) -> Result<()> {
                     format!("{} {:.5}", task.class_name(c), r)
                 })
                 .collect();
-            writeln!(md, "Reference reward per class: {}.\n", refs.join(", "))?;
-            let head: Vec<String> = (0..k)
-                .map(|c| format!("best reward, {}", task.class_name(c)))
-                .collect();
-            writeln!(
-                md,
-                "| algorithm | runs with all {k} classes | mean classes found | {} | median evaluations | median seconds | median solutions reported (poor) |",
-                head.join(" | ")
-            )?;
-            writeln!(md, "|---|---|---|{}---|---|---|", "---|".repeat(k))?;
+            let line = format!("Reference reward per class: {}.", refs.join(", "));
+            writeln!(md, "{line}\n")?;
+            report.paragraph(&line);
+            header = vec![
+                "algorithm".into(),
+                format!("runs with all {k} classes"),
+                "mean classes found".into(),
+            ];
+            header.extend((0..k).map(|c| format!("best reward, {}", task.class_name(c))));
+            header.extend(
+                [
+                    "median evaluations",
+                    "median seconds",
+                    "median solutions reported (poor)",
+                ]
+                .map(String::from),
+            );
         } else {
-            writeln!(
-                md,
-                "A continuum of solutions; classes are the {k} sign patterns of joints 2..{}.\n",
+            let line = format!(
+                "A continuum of solutions; classes are the {k} sign patterns of joints 2..{}.",
                 p.dim()
-            )?;
-            writeln!(
-                md,
-                "| algorithm | median solutions reported | median sign patterns covered | median best reward | median worst reported reward | median evaluations | median seconds |\n|---|---|---|---|---|---|---|"
-            )?;
+            );
+            writeln!(md, "{line}\n")?;
+            report.paragraph(&line);
+            header = [
+                "algorithm",
+                "median solutions reported",
+                "median sign patterns covered",
+                "median best reward",
+                "median worst reported reward",
+                "median evaluations",
+                "median seconds",
+            ]
+            .map(String::from)
+            .to_vec();
         }
+        let mut rows = Vec::new();
         for algo in &args.algos {
             let mine: Vec<&RunRecord> = runs
                 .iter()
@@ -431,22 +480,25 @@ pub fn run_robot_skills(ctx: &Context, args: Args) -> Result<()> {
                     .map(|r| r.found.iter().filter(|f| **f).count() as f64)
                     .sum::<f64>()
                     / mine.len().max(1) as f64;
-                let per_class: Vec<String> = (0..k)
-                    .map(|c| {
-                        let v: Vec<f64> = mine.iter().filter_map(|r| r.best_reward[c]).collect();
-                        let n = v.len();
-                        match median(v) {
-                            Some(m) => format!("{m:.5} ({n} runs)"),
-                            None => "none".to_string(),
-                        }
-                    })
-                    .collect();
-                writeln!(
-                    md,
-                    "| {algo} | {all} / {} | {mean:.2} | {} | {evals:.0} | {secs:.2} | {nsol:.0} ({npoor:.0}) |",
-                    mine.len(),
-                    per_class.join(" | ")
-                )?;
+                let mut row = vec![
+                    algo.clone(),
+                    format!("{all} / {}", mine.len()),
+                    format!("{mean:.2}"),
+                ];
+                row.extend((0..k).map(|c| {
+                    let v: Vec<f64> = mine.iter().filter_map(|r| r.best_reward[c]).collect();
+                    let n = v.len();
+                    match median(v) {
+                        Some(m) => format!("{m:.5} ({n} runs)"),
+                        None => "none".to_string(),
+                    }
+                }));
+                row.extend([
+                    format!("{evals:.0}"),
+                    format!("{secs:.2}"),
+                    format!("{nsol:.0} ({npoor:.0})"),
+                ]);
+                rows.push(row);
             } else {
                 let patterns = median(
                     mine.iter()
@@ -470,14 +522,20 @@ pub fn run_robot_skills(ctx: &Context, args: Args) -> Result<()> {
                         .collect(),
                 );
                 let f = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.2e}"));
-                writeln!(
-                    md,
-                    "| {algo} | {nsol:.0} | {patterns:.0} | {} | {} | {evals:.0} | {secs:.2} |",
+                rows.push(vec![
+                    algo.clone(),
+                    format!("{nsol:.0}"),
+                    format!("{patterns:.0}"),
                     f(best),
-                    f(worst)
-                )?;
+                    f(worst),
+                    format!("{evals:.0}"),
+                    format!("{secs:.2}"),
+                ]);
             }
         }
+        let header: Vec<&str> = header.iter().map(String::as_str).collect();
+        super::md_table(&mut md, &header, &rows)?;
+        report.table(&header, &rows);
         // The figure: the solutions of seed 0, one panel per algorithm.
         let panels: Vec<RobotPanel> = args
             .algos
@@ -510,9 +568,70 @@ pub fn run_robot_skills(ctx: &Context, args: Args) -> Result<()> {
         let file = format!("robot-{}.png", name.replace(':', "-"));
         plot::save(&args.out.join(&file), &fig)?;
         writeln!(md, "\n![{name}]({file})\n")?;
+        report.figure(
+            &format!(
+                "{name}: the solutions reported by each algorithm in seed 0, coloured by class."
+            ),
+            &fig,
+        )?;
     }
     io::write_bytes(&args.out.join("summary.md"), md.as_bytes())?;
     io::write_json(&args.out.join("runs.json"), &runs)?;
+    write_runs_csv(&args.out.join("runs.csv"), &tasks, &runs)?;
+    report.write(&args.out.join("report.html"))?;
     print!("{md}");
     Ok(())
+}
+
+/// OUT/runs.csv: one row per run, the classes found as a list of names.
+fn write_runs_csv(
+    path: &std::path::Path,
+    tasks: &[(String, Task)],
+    runs: &[RunRecord],
+) -> Result<()> {
+    let rows: Vec<Vec<String>> = runs
+        .iter()
+        .map(|r| {
+            let found: Vec<String> = tasks
+                .iter()
+                .find(|(n, _)| *n == r.task)
+                .map(|(_, t)| {
+                    (0..r.found.len())
+                        .filter(|&c| r.found[c])
+                        .map(|c| t.class_name(c))
+                        .collect()
+                })
+                .unwrap_or_default();
+            vec![
+                r.task.clone(),
+                r.algorithm.clone(),
+                r.seed.to_string(),
+                r.evaluations.to_string(),
+                r.iterations.to_string(),
+                r.solutions.len().to_string(),
+                r.found.iter().filter(|f| **f).count().to_string(),
+                found.join(" / "),
+                r.poor.to_string(),
+                format!("{:.3}", r.seconds),
+                r.stop_reasons.join(" "),
+            ]
+        })
+        .collect();
+    io::write_csv(
+        path,
+        &[
+            "task",
+            "algorithm",
+            "seed",
+            "evaluations",
+            "iterations",
+            "solutions",
+            "classes_found",
+            "classes",
+            "poor",
+            "seconds",
+            "stop_reasons",
+        ],
+        &rows,
+    )
 }
