@@ -5,7 +5,10 @@
 #   crates/infimix-py/run-tests.sh            # venv in $INFIMIX_PY_VENV (default: a temporary one)
 #
 # The crate is outside the Cargo workspace (see its Cargo.toml), so it has its
-# own Cargo.lock and target/. Prints pytest's summary line last.
+# own Cargo.lock and target/. Cargo runs without --locked here: when the library
+# gains a dependency, the crate's Cargo.lock gains it too (its other pins stay),
+# instead of this step failing until someone refreshes it. Prints pytest's
+# summary line last.
 set -euo pipefail
 cd "$(dirname "$0")"
 
@@ -21,11 +24,11 @@ python3 -m venv "$venv"
 echo "== infimix-py: cargo fmt --check, clippy"
 cargo fmt --check
 export PYO3_PYTHON="$venv/bin/python"
-cargo clippy --locked --all-targets -- -D warnings
+cargo clippy --all-targets -- -D warnings
 
 echo "== infimix-py: maturin build, pip install"
 wheels=$(mktemp -d)
-"$venv/bin/maturin" build --release --locked --quiet --interpreter "$venv/bin/python" --out "$wheels"
+"$venv/bin/maturin" build --release --quiet --interpreter "$venv/bin/python" --out "$wheels"
 "$venv/bin/python" -m pip install --quiet --disable-pip-version-check --no-deps --force-reinstall "$wheels"/infimix-*.whl
 rm -rf "$wheels"
 

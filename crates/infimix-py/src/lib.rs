@@ -131,30 +131,47 @@ fn mixture_from(
     Mixture::new(w, means, covs).map_err(to_py_err)
 }
 
-/// The Normal-inverse-Wishart prior: infimix's data-dependent default
-/// ([`NiwPrior::from_data`]) with any of its four parameters replaced.
-fn prior(
-    data: &[f64],
-    d: usize,
-    weights: Option<&[f64]>,
-    mean_prior: Option<Vec<f64>>,
-    mean_precision_prior: Option<f64>,
-    covariance_prior: Option<Vec<f64>>,
-    degrees_of_freedom_prior: Option<f64>,
-) -> infimix::Result<NiwPrior> {
-    let default = NiwPrior::from_data(data, d, weights)?;
-    NiwPrior::new(
-        mean_prior.unwrap_or_else(|| default.mu_0().to_vec()),
-        mean_precision_prior.unwrap_or(default.kappa_0()),
-        covariance_prior.unwrap_or_else(|| default.psi_0().to_vec()),
-        degrees_of_freedom_prior.unwrap_or(default.nu_0()),
-    )
-    .map_err(|e| {
-        Error::param(format!(
-            "{e} (mean_prior is mu_0, mean_precision_prior kappa_0, covariance_prior Psi_0, \
-             degrees_of_freedom_prior nu_0)"
-        ))
-    })
+/// The Normal-inverse-Wishart prior as the estimator sets it: any of its four
+/// parameters given, the others infimix's data-dependent defaults
+/// ([`NiwPrior::from_data`]).
+struct PriorChoice {
+    mu_0: Option<Vec<f64>>,
+    kappa_0: Option<f64>,
+    psi_0: Option<Vec<f64>>,
+    nu_0: Option<f64>,
+}
+
+impl PriorChoice {
+    fn build(self, data: &[f64], d: usize, weights: Option<&[f64]>) -> infimix::Result<NiwPrior> {
+        let default = NiwPrior::from_data(data, d, weights)?;
+        NiwPrior::new(
+            self.mu_0.unwrap_or_else(|| default.mu_0().to_vec()),
+            self.kappa_0.unwrap_or(default.kappa_0()),
+            self.psi_0.unwrap_or_else(|| default.psi_0().to_vec()),
+            self.nu_0.unwrap_or(default.nu_0()),
+        )
+        .map_err(|e| {
+            Error::param(format!(
+                "{e} (mean_prior is mu_0, mean_precision_prior kappa_0, covariance_prior Psi_0, \
+                 degrees_of_freedom_prior nu_0)"
+            ))
+        })
+    }
+}
+
+/// What either method's fit hands back to Python.
+struct Fitted {
+    mixture: Mixture,
+    labels: Vec<usize>,
+    alpha: f64,
+    n_iter: usize,
+    /// VI only: whether the stopping rule was met.
+    converged: Option<bool>,
+    /// VI only: the final ELBO.
+    lower_bound: Option<f64>,
+    /// Gibbs only: ln p(z, x | alpha) of the reported state, and its sweep.
+    log_joint: Option<f64>,
+    chosen_sweep: Option<usize>,
 }
 
 /// Fits a Dirichlet-process mixture of Gaussians to the rows of `x` by
@@ -236,8 +253,13 @@ fn fit_mixture<'py>(
             )));
         }
     };
-    let out = PyDict::new(py);
-    match method {
+    let prior = PriorChoice {
+        mu_0: mean_prior,
+        kappa_0: mean_precision_prior,
+        psi_0,
+        nu_0: degrees_of_freedom_prior,
+    };
+    let fitted = match method {
         "gibbs" => {
             let params = GibbsParams {
                 concentration,
@@ -249,18 +271,10 @@ fn fit_mixture<'py>(
                 },
                 ..GibbsParams::default()
             };
-            let fit = guarded(py, || {
-                let niw = prior(
-                    data,
-                    d,
-                    weights,
-                    mean_prior,
-                    mean_precision_prior,
-                    psi_0,
-                    degrees_of_freedom_prior,
-                )?;
+            guarded(py, || {
+                let niw = prior.build(data, d, weights)?;
                 let mut rng = ChaCha8Rng::seed_from_u64(seed);
-                fit_gibbs(
+                let fit = fit_gibbs(
                     niw,
                     data,
                     weights,
@@ -269,21 +283,19 @@ fn fit_mixture<'py>(
                     max_iter,
                     estimate,
                     &mut rng,
-                )
-            })?;
-            let log_joint = fit
-                .trace
-                .iter()
-                .find(|s| s.sweep == fit.chosen_sweep)
-                .map(|s| s.log_joint);
-            mixture_arrays(py, &fit.mixture, &out)?;
-            out.set_item("labels", Array1::from(fit.labels).into_pyarray(py))?;
-            out.set_item("alpha", fit.alpha)?;
-            out.set_item("n_iter", fit.trace.len())?;
-            out.set_item("converged", py.None())?;
-            out.set_item("lower_bound", py.None())?;
-            out.set_item("log_joint", log_joint)?;
-            out.set_item("chosen_sweep", fit.chosen_sweep)?;
+                )?;
+                let chosen = fit.trace.iter().find(|s| s.sweep == fit.chosen_sweep);
+                Ok(Fitted {
+                    log_joint: chosen.map(|s| s.log_joint),
+                    chosen_sweep: Some(fit.chosen_sweep),
+                    n_iter: fit.trace.len(),
+                    mixture: fit.mixture,
+                    labels: fit.labels,
+                    alpha: fit.alpha,
+                    converged: None,
+                    lower_bound: None,
+                })
+            })?
         }
         "vi" => {
             let params = ViParams {
@@ -295,35 +307,38 @@ fn fit_mixture<'py>(
                 merge_trials,
                 ..ViParams::default()
             };
-            let fit = guarded(py, || {
+            guarded(py, || {
                 params.validate()?;
-                let niw = prior(
-                    data,
-                    d,
-                    weights,
-                    mean_prior,
-                    mean_precision_prior,
-                    psi_0,
-                    degrees_of_freedom_prior,
-                )?;
+                let niw = prior.build(data, d, weights)?;
                 let mut rng = ChaCha8Rng::seed_from_u64(seed);
-                fit_vi(niw, data, weights, &params, &mut rng)
-            })?;
-            mixture_arrays(py, &fit.mixture, &out)?;
-            out.set_item("labels", Array1::from(fit.labels).into_pyarray(py))?;
-            out.set_item("alpha", fit.alpha)?;
-            out.set_item("n_iter", fit.n_iter)?;
-            out.set_item("converged", fit.converged)?;
-            out.set_item("lower_bound", fit.elbo.last().copied())?;
-            out.set_item("log_joint", py.None())?;
-            out.set_item("chosen_sweep", py.None())?;
+                let fit = fit_vi(niw, data, weights, &params, &mut rng)?;
+                Ok(Fitted {
+                    lower_bound: fit.elbo.last().copied(),
+                    mixture: fit.mixture,
+                    labels: fit.labels,
+                    alpha: fit.alpha,
+                    n_iter: fit.n_iter,
+                    converged: Some(fit.converged),
+                    log_joint: None,
+                    chosen_sweep: None,
+                })
+            })?
         }
         other => {
             return Err(PyValueError::new_err(format!(
                 "method = '{other}'; choose 'gibbs' or 'vi'"
             )));
         }
-    }
+    };
+    let out = PyDict::new(py);
+    mixture_arrays(py, &fitted.mixture, &out)?;
+    out.set_item("labels", Array1::from(fitted.labels).into_pyarray(py))?;
+    out.set_item("alpha", fitted.alpha)?;
+    out.set_item("n_iter", fitted.n_iter)?;
+    out.set_item("converged", fitted.converged)?;
+    out.set_item("lower_bound", fitted.lower_bound)?;
+    out.set_item("log_joint", fitted.log_joint)?;
+    out.set_item("chosen_sweep", fitted.chosen_sweep)?;
     Ok(out)
 }
 

@@ -206,10 +206,11 @@ EXPECTED_FAILED_CHECKS = {
     "gibbs": {},
     "vi": {
         "check_sample_weight_equivalence_on_dense_data": (
-            "VI is a local optimiser started by weighted k-means++: integer weights and "
-            "repeated rows define the same model but draw different starting centres, "
-            "and on the check's structureless random data they reach different local "
-            "optima of the lower bound"
+            "truncated VI's stick-breaking posterior is not exchangeable: E[pi_k] depends "
+            "on a cluster's stick position k, which comes from the weighted k-means++ "
+            "start; integer weights and repeated rows draw different starts, so on the "
+            "check's data they reach the same partition with clusters of equal size on "
+            "different sticks, hence different weights and predict_proba"
         ),
     },
 }

@@ -148,3 +148,13 @@ def test_same_batches_as_the_command_line(tmp_path):
             check=True, capture_output=True,
         )
         opt.tell(X, values)
+
+
+def test_pycma_loop_ends_on_stop():
+    """pycma's idiom: the stop reasons are known right after the last tell."""
+    opt = Optimizer(2, algo="reps", budget=1_000, seed=0, full_budget=True)
+    while not opt.stop():
+        X = opt.ask()
+        opt.tell(X, [himmelblau(x) for x in X])
+    assert opt.result.evaluations == 1_000
+    assert list(opt.stop()) == ["budget"]
