@@ -2,6 +2,8 @@
 results, and scikit-learn's estimator checks."""
 
 import pickle
+import threading
+import time
 
 import numpy as np
 import pytest
@@ -163,6 +165,34 @@ def test_priors_and_sampling():
         assert np.linalg.norm(Xs[ks == k].mean(axis=0) - m.means_[k]) < 0.2
     counts = np.bincount(ks, minlength=m.n_components_) / 2000
     np.testing.assert_allclose(counts, m.weights_, atol=0.05)
+
+
+def test_fits_release_the_gil():
+    """Another Python thread runs while a fit runs in Rust."""
+
+    def spin(stop):
+        count = 0
+        while not stop():
+            count += 1
+        return count
+
+    t0 = time.perf_counter()
+    rate = spin(lambda: time.perf_counter() - t0 > 0.1) / 0.1  # turns per second
+    X, _ = blobs(n_per=1000)
+    done = threading.Event()
+    fit = threading.Thread(
+        target=lambda: (DirichletProcessGaussianMixture(random_state=0).fit(X), done.set())
+    )
+    t0 = time.perf_counter()
+    fit.start()
+    count = spin(done.is_set)
+    elapsed = time.perf_counter() - t0
+    fit.join()
+    # Holding the GIL, the fit would let this thread run only between Python's
+    # 5 ms thread switches before it enters Rust (a few of them); released, this
+    # thread spins throughout the fit (about half the time on a busy core).
+    assert elapsed > 0.2
+    assert count > 0.1 * rate * elapsed, (count, rate, elapsed)
 
 
 def test_fitted_estimator_pickles():
