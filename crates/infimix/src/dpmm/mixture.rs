@@ -5,6 +5,7 @@
 
 use crate::dist::mvnormal::MvNormal;
 use crate::error::{Error, Result, check_finite};
+use crate::linalg::Cholesky;
 use crate::special::log_sum_exp;
 use nalgebra::DMatrix;
 use rand::{Rng, RngExt};
@@ -21,7 +22,16 @@ pub struct Mixture {
     components: Vec<MvNormal>,
 }
 
-/// The stored form of a [`Mixture`]: weights, means and row-major covariances.
+/// The stored form of a [`Mixture`]: weights, means, row-major covariances and
+/// their Cholesky factors.
+///
+/// The factors `L_k` (Sigma_k = L_k L_k^T) are what the mixture computes with;
+/// they are stored so that reading a mixture back gives the same factors bit
+/// for bit (refactorising the covariance L L^T gives a factor that differs in
+/// its last bits, and a restored search would drift from the original run).
+/// A file without `cholesky` (written by hand, or by an older infimix) is
+/// read by factorising its covariances. Weights that already sum to 1 (to
+/// rounding) are kept as they are, for the same reason.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MixtureParams {
@@ -31,6 +41,23 @@ pub struct MixtureParams {
     pub means: Vec<Vec<f64>>,
     /// Sigma_k as rows.
     pub covariances: Vec<Vec<Vec<f64>>>,
+    /// L_k as rows (lower triangular), optional; when given it must agree with
+    /// `covariances` (L_k L_k^T = Sigma_k to 1e-9 relative).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cholesky: Option<Vec<Vec<Vec<f64>>>>,
+}
+
+/// The rows of a square matrix, checked; `what` names it in errors.
+fn square(what: &str, k: usize, rows: &[Vec<f64>]) -> Result<DMatrix<f64>> {
+    let d = rows.len();
+    if rows.iter().any(|r| r.len() != d) {
+        return Err(Error::input(format!("{what} {k} is not square")));
+    }
+    Ok(DMatrix::from_row_iterator(
+        d,
+        d,
+        rows.iter().flatten().copied(),
+    ))
 }
 
 impl TryFrom<MixtureParams> for Mixture {
@@ -40,37 +67,78 @@ impl TryFrom<MixtureParams> for Mixture {
             .covariances
             .iter()
             .enumerate()
-            .map(|(k, rows)| {
-                let d = rows.len();
-                if rows.iter().any(|r| r.len() != d) {
-                    return Err(Error::input(format!("covariance {k} is not square")));
-                }
-                Ok(DMatrix::from_row_iterator(
-                    d,
-                    d,
-                    rows.iter().flatten().copied(),
-                ))
-            })
+            .map(|(k, rows)| square("covariance", k, rows))
             .collect::<Result<Vec<_>>>()?;
-        Mixture::new(p.weights, p.means, covs)
+        let Some(factors) = p.cholesky else {
+            return Mixture::new(p.weights, p.means, covs);
+        };
+        // Checks the weights, means and covariances as for any mixture.
+        let checked = Mixture::new(p.weights.clone(), p.means.clone(), covs.clone())?;
+        if factors.len() != covs.len() {
+            return Err(Error::input(format!(
+                "a mixture needs as many Cholesky factors ({}) as covariances ({})",
+                factors.len(),
+                covs.len()
+            )));
+        }
+        let mut components = Vec::with_capacity(covs.len());
+        for (k, ((rows, cov), mean)) in factors.iter().zip(&covs).zip(p.means).enumerate() {
+            let d = cov.nrows();
+            let l = square("Cholesky factor", k, rows)?;
+            if l.nrows() != d {
+                return Err(Error::input(format!(
+                    "Cholesky factor {k} is {} x {} but covariance {k} is {d} x {d}",
+                    l.nrows(),
+                    l.nrows()
+                )));
+            }
+            let chol = Cholesky::from_factor(rows.iter().flatten().copied().collect(), d)
+                .map_err(|e| Error::input(format!("Cholesky factor {k}: {e}")))?;
+            let diff = (&l * l.transpose() - cov).abs().max();
+            if !(diff <= 1e-9 * cov.abs().max()) {
+                return Err(Error::input(format!(
+                    "covariance {k} and its Cholesky factor disagree (L L^T differs by {diff:e}); \
+                     edit both, or remove \"cholesky\" to factorise the covariances"
+                )));
+            }
+            components.push(
+                MvNormal::from_cholesky(mean, chol)
+                    .map_err(|e| Error::input(format!("mixture component {k}: {e}")))?,
+            );
+        }
+        let total: f64 = p.weights.iter().sum();
+        let weights = if (total - 1.0).abs() <= 1e-12 {
+            p.weights
+        } else {
+            checked.weights
+        };
+        let log_weights = weights.iter().map(|w| w.ln()).collect();
+        Ok(Mixture {
+            d: checked.d,
+            weights,
+            log_weights,
+            components,
+        })
     }
 }
 
 impl From<Mixture> for MixtureParams {
     fn from(m: Mixture) -> Self {
+        let rows = |a: &DMatrix<f64>| -> Vec<Vec<f64>> {
+            (0..m.d)
+                .map(|i| (0..m.d).map(|j| a[(i, j)]).collect())
+                .collect()
+        };
         MixtureParams {
             weights: m.weights.clone(),
             means: m.components.iter().map(|c| c.mean().to_vec()).collect(),
-            covariances: m
-                .components
-                .iter()
-                .map(|c| {
-                    let s = c.covariance();
-                    (0..m.d)
-                        .map(|i| (0..m.d).map(|j| s[(i, j)]).collect())
-                        .collect()
-                })
-                .collect(),
+            covariances: m.components.iter().map(|c| rows(&c.covariance())).collect(),
+            cholesky: Some(
+                m.components
+                    .iter()
+                    .map(|c| rows(&c.cholesky().l_matrix()))
+                    .collect(),
+            ),
         }
     }
 }
@@ -275,5 +343,40 @@ mod tests {
         bad["covariances"][1][1][1] = serde_json::json!(-2.0);
         let e = serde_json::from_value::<Mixture>(bad).unwrap_err();
         assert!(e.to_string().contains("component 1"), "{e}");
+        // A covariance edited without its factor is refused; without the
+        // factors, the covariances are factorised.
+        let mut edited: serde_json::Value = serde_json::from_str(&s).unwrap();
+        edited["covariances"][1][0][0] = serde_json::json!(3.0);
+        let e = serde_json::from_value::<Mixture>(edited.clone()).unwrap_err();
+        assert!(e.to_string().contains("disagree"), "{e}");
+        edited.as_object_mut().unwrap().remove("cholesky");
+        let m3: Mixture = serde_json::from_value(edited).unwrap();
+        assert_relative_eq!(m3.covariances()[1][(0, 0)], 3.0);
+    }
+
+    /// A fitted mixture, with factors and weights that are not round numbers,
+    /// reads back bit for bit: the same factors, weights and densities.
+    #[test]
+    fn serde_round_trip_is_exact() {
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let a = DMatrix::from_fn(3, 3, |_, _| rng.random::<f64>() - 0.5);
+        let spd = &a * a.transpose() + DMatrix::identity(3, 3) * 0.1;
+        let m = Mixture::new(
+            vec![0.3, 1.0 / 3.0, std::f64::consts::PI],
+            vec![
+                vec![0.1, 0.2, 0.3],
+                vec![-1.0 / 7.0, 2.0, 0.0],
+                vec![5.0, 5.0, 1e-3],
+            ],
+            vec![spd.clone(), spd * 2.5, DMatrix::identity(3, 3) / 3.0],
+        )
+        .unwrap();
+        let back: Mixture = serde_json::from_value(serde_json::to_value(&m).unwrap()).unwrap();
+        assert_eq!(back, m);
+        let x = [0.3, -0.2, 0.9];
+        assert_eq!(
+            back.log_density(&x).unwrap().to_bits(),
+            m.log_density(&x).unwrap().to_bits()
+        );
     }
 }

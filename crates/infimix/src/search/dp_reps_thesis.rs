@@ -285,3 +285,70 @@ impl AskTell for DpRepsThesis {
         self.evaluations
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::problems::Problem;
+    use crate::problems::himmelblau::Himmelblau;
+    use crate::search::driver::RunOptions;
+    use crate::search::state::{AlgorithmState, Session};
+
+    fn session() -> Session {
+        let p = Himmelblau::new();
+        let params = DpRepsThesisParams {
+            samples: 60,
+            sweeps: 8,
+            iterations: 7,
+            seed: 3,
+            ..Default::default()
+        };
+        let algo = DpRepsThesis::new(params, p.bounds().clone()).unwrap();
+        let opts = RunOptions {
+            max_evaluations: Some(100_000),
+            parallel: false,
+            ..RunOptions::default()
+        };
+        Session::new(AlgorithmState::DpRepsThesis(algo), opts).unwrap()
+    }
+
+    /// Drives `s` for at most `iterations` ask/tell steps (all of them if None).
+    fn drive(s: &mut Session, iterations: Option<usize>) {
+        let p = Himmelblau::new();
+        let mut done = 0;
+        while iterations.is_none_or(|k| done < k) {
+            let batch = s.ask().unwrap();
+            if batch.is_empty() {
+                break;
+            }
+            let r: Vec<f64> = batch.iter().map(|x| p.evaluate(x)).collect();
+            s.tell(&r).unwrap();
+            done += 1;
+        }
+    }
+
+    /// The state after k iterations, saved as the state files save it
+    /// (serialised; here through a JSON value, which keeps every f64 exactly)
+    /// and restored, continues bit for bit as the run that was never saved:
+    /// the fitted mixture comes back with the same Cholesky factors.
+    #[test]
+    fn saved_and_restored_state_continues_bit_for_bit() {
+        let mut reference = session();
+        drive(&mut reference, None);
+        for k in [1, 3] {
+            let mut s = session();
+            drive(&mut s, Some(k));
+            let value = serde_json::to_value(&s).unwrap();
+            let mut restored: Session = serde_json::from_value(value.clone()).unwrap();
+            assert_eq!(restored, s, "restored after {k} iterations");
+            assert_eq!(serde_json::to_value(&restored).unwrap(), value);
+            drive(&mut restored, None);
+            assert_eq!(restored, reference, "resumed after {k} iterations");
+            assert_eq!(
+                restored.result("himmelblau"),
+                reference.result("himmelblau")
+            );
+        }
+        assert!(!reference.result("himmelblau").solutions.is_empty());
+    }
+}
