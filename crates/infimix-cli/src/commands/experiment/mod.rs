@@ -102,10 +102,20 @@ where
     let ck = std::sync::Mutex::new(ck);
     todo.par_iter().try_for_each(|&i| -> Result<()> {
         let r = run(&jobs[i])?;
-        let mut ck = ck.lock().map_err(|_| anyhow!("a run panicked"))?;
-        ck.done.push((i, r));
-        ck.save(ck_path)?;
+        {
+            let mut ck = ck.lock().map_err(|_| anyhow!("a run panicked"))?;
+            ck.done.push((i, r));
+            ck.save(ck_path)?;
+        }
         bar.inc(1);
+        // A test hook: slow the runs down so that a test can kill the
+        // experiment between checkpoints (tests/experiment_resume.rs).
+        if let Some(ms) = std::env::var("INFIMIX_TEST_CHECKPOINT_DELAY_MS")
+            .ok()
+            .and_then(|v| v.parse::<u64>().ok())
+        {
+            std::thread::sleep(std::time::Duration::from_millis(ms));
+        }
         Ok(())
     })?;
     let mut slots: Vec<Option<T>> = (0..jobs.len()).map(|_| None).collect();
