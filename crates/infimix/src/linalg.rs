@@ -221,6 +221,24 @@ pub fn forward_solve_sq_norm(l: &[f64], d: usize, x: &[f64], y: &mut [f64]) -> f
     sq
 }
 
+/// The inverse of the lower-triangular factor `l` (row-major d x d, as in
+/// [`Cholesky`]), written packed by rows into `out` (length d (d + 1) / 2: row i
+/// holds columns 0..=i). Column by column, L M = I by forward substitution:
+/// M_ii = 1 / L_ii, M_ij = -(sum_{k=j..i-1} L_ik M_kj) / L_ii for i > j.
+pub fn invert_lower_packed(l: &[f64], d: usize, out: &mut [f64]) {
+    let at = |i: usize, j: usize| i * (i + 1) / 2 + j;
+    for j in 0..d {
+        out[at(j, j)] = 1.0 / l[j * d + j];
+        for i in j + 1..d {
+            let mut s = 0.0;
+            for k in j..i {
+                s += l[i * d + k] * out[at(k, j)];
+            }
+            out[at(i, j)] = -s / l[i * d + i];
+        }
+    }
+}
+
 /// 2 sum_i ln L_ii for a factor stored as in [`Cholesky`].
 pub fn log_det_from_factor(l: &[f64], d: usize) -> f64 {
     (0..d).map(|i| l[i * d + i].ln()).sum::<f64>() * 2.0
@@ -265,6 +283,25 @@ mod tests {
             assert_relative_eq!(c.reconstruct(), a, epsilon = 1e-10);
             let ld = a.clone().cholesky().unwrap().determinant().ln();
             assert_relative_eq!(c.log_det(), ld, epsilon = 1e-10);
+        }
+    }
+
+    #[test]
+    fn packed_inverse_factor_times_factor_is_identity() {
+        for d in [1, 2, 3, 6] {
+            let c = Cholesky::from_matrix(&spd(d, 11 + d as u64)).unwrap();
+            let mut m = vec![0.0; d * (d + 1) / 2];
+            invert_lower_packed(c.as_slice(), d, &mut m);
+            let minv = DMatrix::from_fn(
+                d,
+                d,
+                |i, j| if j <= i { m[i * (i + 1) / 2 + j] } else { 0.0 },
+            );
+            assert_relative_eq!(
+                &minv * c.l_matrix(),
+                DMatrix::identity(d, d),
+                epsilon = 1e-12
+            );
         }
     }
 

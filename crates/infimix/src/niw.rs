@@ -546,6 +546,10 @@ pub struct ClusterCache {
     mu_n: Vec<f64>,
     psi_n: Vec<f64>,
     chol: Vec<f64>,
+    /// L^{-1} for Psi_n = L L^T, packed by rows (row i holds columns 0..=i), so that
+    /// the quadratic form of the predictive is ||L^{-1} (x - mu_n)||^2 with
+    /// multiplications only; refreshed with the other constants after each change.
+    inv_l: Vec<f64>,
     log_det_psi_n: f64,
     /// ln Gamma((nu_n + 1) / 2), ln Gamma(nu_n / 2), ln Gamma((nu_n + 1 - d) / 2) and
     /// ln Gamma((nu_n - d) / 2) (NaN when nu_n <= d): unit-weight moves update them by
@@ -553,8 +557,20 @@ pub struct ClusterCache {
     lg: [f64; 4],
     /// Constant of the weight-1 predictive: everything but the quadratic term.
     pred_const: f64,
+    /// kappa_n / (kappa_n + 1), the scale of the quadratic term of the predictive.
+    pred_ratio: f64,
+    /// (nu_n + 1) / 2, the power of the predictive.
+    pred_power: f64,
+    /// Constant of the leave-one-out gain of a unit-weight member (see
+    /// [`log_marginal_loss`](Self::log_marginal_loss)); NaN when it does not exist.
+    loo_const: f64,
+    /// kappa_n / (kappa_n - 1).
+    loo_ratio: f64,
     /// ln W_k (the Chinese-restaurant term of a unit-weight point), kept current.
     pub ln_weight: f64,
+    /// ln (W_k - 1): the Chinese-restaurant term of a unit-weight member once it
+    /// has left (NaN when W_k <= 1).
+    pub ln_weight_less_one: f64,
 }
 
 impl ClusterCache {
@@ -570,10 +586,16 @@ impl ClusterCache {
             mu_n: prior.mu_0().to_vec(),
             psi_n: prior.psi_0().to_vec(),
             chol: prior.chol_psi_0().as_slice().to_vec(),
+            inv_l: vec![0.0; d * (d + 1) / 2],
             log_det_psi_n: prior.log_det_psi_0(),
             lg: [0.0; 4],
             pred_const: 0.0,
+            pred_ratio: 0.0,
+            pred_power: 0.0,
+            loo_const: f64::NAN,
+            loo_ratio: f64::NAN,
             ln_weight: f64::NEG_INFINITY,
+            ln_weight_less_one: f64::NAN,
         };
         c.recompute_gammas();
         c.refresh_constants();
@@ -665,6 +687,7 @@ impl ClusterCache {
     }
 
     fn refresh_constants(&mut self) {
+        crate::linalg::invert_lower_packed(&self.chol, self.d, &mut self.inv_l);
         let d = self.d as f64;
         let k = self.kappa_n;
         self.pred_const = self.lg[0]
@@ -672,7 +695,24 @@ impl ClusterCache {
             - (d / 2.0) * LN_PI
             - (d / 2.0) * (1.0 / k).ln_1p()
             - 0.5 * self.log_det_psi_n;
+        self.pred_ratio = k / (k + 1.0);
+        self.pred_power = 0.5 * (self.nu_n + 1.0);
         self.ln_weight = self.weight.ln();
+        // Leave-one-out constants (see `log_marginal_loss`): they need a member to
+        // leave (W_k > 1, kappa_n > 1) and ln Gamma((nu_n - d) / 2) (nu_n > d).
+        if self.count >= 2 && self.weight > 1.0 && k > 1.0 && self.lg[3].is_finite() {
+            self.loo_ratio = k / (k - 1.0);
+            self.loo_const = self.lg[1]
+                - self.lg[3]
+                - (d / 2.0) * LN_PI
+                - (d / 2.0) * self.loo_ratio.ln()
+                - 0.5 * self.log_det_psi_n;
+            self.ln_weight_less_one = (self.weight - 1.0).ln();
+        } else {
+            self.loo_ratio = f64::NAN;
+            self.loo_const = f64::NAN;
+            self.ln_weight_less_one = f64::NAN;
+        }
     }
 
     /// kappa_n.
@@ -713,11 +753,34 @@ impl ClusterCache {
 
     /// (x - mu_n)^T Psi_n^{-1} (x - mu_n), with `diff` and `work` of length d.
     #[inline]
-    fn quad(&self, x: &[f64], diff: &mut [f64], work: &mut [f64]) -> f64 {
-        for j in 0..self.d {
-            diff[j] = x[j] - self.mu_n[j];
+    fn quad(&self, x: &[f64], diff: &mut [f64], _work: &mut [f64]) -> f64 {
+        let (mu, m) = (&self.mu_n[..], &self.inv_l[..]);
+        match self.d {
+            1 => {
+                let y = m[0] * (x[0] - mu[0]);
+                y * y
+            }
+            2 => {
+                let (a, b) = (x[0] - mu[0], x[1] - mu[1]);
+                let (y0, y1) = (m[0] * a, m[1] * a + m[2] * b);
+                y0 * y0 + y1 * y1
+            }
+            d => {
+                let diff = &mut diff[..d];
+                for ((r, &xj), &mj) in diff.iter_mut().zip(&x[..d]).zip(&mu[..d]) {
+                    *r = xj - mj;
+                }
+                let mut q = 0.0;
+                let mut start = 0;
+                for i in 0..d {
+                    let row = &m[start..start + i + 1];
+                    let y: f64 = row.iter().zip(&diff[..=i]).map(|(a, b)| a * b).sum();
+                    q += y * y;
+                    start += i + 1;
+                }
+                q
+            }
         }
-        forward_solve_sq_norm(&self.chol, self.d, diff, work)
     }
 
     /// ln p(x | cluster), the Student-t posterior predictive of one point of
@@ -725,8 +788,102 @@ impl ClusterCache {
     #[inline]
     pub fn log_predictive(&self, x: &[f64], diff: &mut [f64], work: &mut [f64]) -> f64 {
         let q = self.quad(x, diff, work);
-        let k = self.kappa_n;
-        self.pred_const - 0.5 * (self.nu_n + 1.0) * (q * k / (k + 1.0)).ln_1p()
+        self.pred_const - self.pred_power * (q * self.pred_ratio).ln_1p()
+    }
+
+    /// [`log_predictive`](Self::log_predictive) when it is at least `floor`;
+    /// otherwise possibly (not always) `-inf`. With y = kappa_n q / (kappa_n + 1), the
+    /// predictive is pred_const - ((nu_n + 1) / 2) ln(1 + y), and ln(1 + y) is bounded
+    /// below without a logarithm: writing 1 + y = 2^e m with m in [1, 2), the chord of
+    /// the concave ln on [1, 2] gives ln m >= (m - 1) ln 2, so
+    /// ln(1 + y) >= (e + m - 1) ln 2. When the upper bound this gives is below
+    /// `floor` the logarithm is skipped. The sampler passes floor = (largest term
+    /// so far) - 746, where exp underflows to exactly 0, so its draws are
+    /// bit-for-bit those of the unbounded computation.
+    #[inline]
+    pub fn log_predictive_above(
+        &self,
+        x: &[f64],
+        floor: f64,
+        diff: &mut [f64],
+        work: &mut [f64],
+    ) -> f64 {
+        let q = self.quad(x, diff, work);
+        let one_plus_y = 1.0 + q * self.pred_ratio;
+        if one_plus_y.is_finite() && one_plus_y >= 1.0 {
+            let bits = one_plus_y.to_bits();
+            let e = ((bits >> 52) & 0x7ff) as i64 - 1023;
+            let m = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
+            let ln_lower = (e as f64 + m - 1.0) * std::f64::consts::LN_2;
+            if self.pred_const - self.pred_power * ln_lower < floor {
+                return f64::NEG_INFINITY;
+            }
+        }
+        self.pred_const - self.pred_power * (q * self.pred_ratio).ln_1p()
+    }
+
+    /// ln m(X_k) - ln m(X_k without (x, w)) for a member x of weight w, from the
+    /// current posterior alone: the gain of x rejoining the cluster it is in, which
+    /// the collapsed sampler needs for a point's own cluster, without downdating
+    /// and re-updating the factor. With kappa_- = kappa_n - w, nu_- = nu_n - w, the
+    /// cluster without x has mu_- = (kappa_n mu_n - w x) / kappa_-, so
+    /// x - mu_- = (kappa_n / kappa_-) (x - mu_n), and
+    /// Psi_n = Psi_- + c (x - mu_-)(x - mu_-)^T with c = kappa_- w / kappa_n. By the
+    /// matrix determinant lemma and Sherman-Morrison, with
+    /// q = (x - mu_n)^T Psi_n^{-1} (x - mu_n) and t = ln(1 - (kappa_n w / kappa_-) q),
+    /// ln|Psi_-| = ln|Psi_n| + t and ln(1 + c (x - mu_-)^T Psi_-^{-1} (x - mu_-)) = -t,
+    /// so that [`log_marginal_gain`](Self::log_marginal_gain) of the cluster without x
+    /// is
+    ///
+    /// ```text
+    /// -(d w / 2) ln pi + ln Gamma_d(nu_n / 2) - ln Gamma_d(nu_- / 2) - (w / 2)(ln|Psi_n| + t)
+    ///   + (d / 2) ln(kappa_- / kappa_n) + (nu_n / 2) t,
+    /// ```
+    ///
+    /// for w = 1: loo_const + ((nu_n - 1) / 2) t. `None` when x is the only member,
+    /// when kappa_-, W_k - w or nu_- - d would not be positive, or when rounding
+    /// makes 1 - (kappa_n w / kappa_-) q non-positive: the caller then removes x and
+    /// uses [`log_marginal_gain`](Self::log_marginal_gain).
+    #[inline]
+    pub fn log_marginal_loss(
+        &self,
+        x: &[f64],
+        w: f64,
+        diff: &mut [f64],
+        work: &mut [f64],
+    ) -> Option<f64> {
+        if w == 1.0 {
+            if !self.loo_const.is_finite() {
+                return None;
+            }
+            let q = self.quad(x, diff, work);
+            let one_minus = 1.0 - self.loo_ratio * q;
+            if !(one_minus > 0.0) {
+                return None;
+            }
+            return Some(self.loo_const + 0.5 * (self.nu_n - 1.0) * one_minus.ln());
+        }
+        let (k, d) = (self.kappa_n, self.d as f64);
+        let (k_minus, nu_minus) = (k - w, self.nu_n - w);
+        if self.count < 2 || !(w > 0.0) || !(k_minus > 0.0) || !(self.weight - w > 0.0) {
+            return None;
+        }
+        if !(nu_minus > d - 1.0) {
+            return None;
+        }
+        let q = self.quad(x, diff, work);
+        let one_minus = 1.0 - (k * w / k_minus) * q;
+        if !(one_minus > 0.0) {
+            return None;
+        }
+        let t = one_minus.ln();
+        Some(
+            -(d * w / 2.0) * LN_PI + ln_mv_gamma(self.d, self.nu_n / 2.0)
+                - ln_mv_gamma(self.d, nu_minus / 2.0)
+                - (w / 2.0) * (self.log_det_psi_n + t)
+                + (d / 2.0) * (k_minus / k).ln()
+                + (self.nu_n / 2.0) * t,
+        )
     }
 
     /// ln m(X_k + (x, w)) - ln m(X_k): the change of the log marginal likelihood
@@ -764,6 +921,64 @@ impl ClusterCache {
         } else {
             0.0
         }
+    }
+
+    /// ln Gamma(W_k) - ln Gamma(W_k - w): the weighted Chinese-restaurant term of a
+    /// member of weight w rejoining this cluster (ln(W_k - 1) for w = 1).
+    #[inline]
+    pub fn ln_crp_rejoin(&self, w: f64) -> f64 {
+        if w == 1.0 && self.ln_weight_less_one.is_finite() {
+            self.ln_weight_less_one
+        } else {
+            self.ln_gamma_weight() - ln_gamma(self.weight - w)
+        }
+    }
+
+    /// ln m(X_k u X_l), the log marginal likelihood of the union of this cluster's
+    /// points and `other`'s, from the two posteriors alone (no pass over the points).
+    /// With delta = mu_n - mu_0 (Murphy 2012, 4.212 written around mu_0,
+    /// Psi_n = Psi_0 + sum_i w_i (x_i - mu_0)(x_i - mu_0)^T - kappa_n delta delta^T):
+    ///
+    /// ```text
+    /// kappa_u = kappa_k + kappa_l - kappa_0,   kappa_u delta_u = kappa_k delta_k + kappa_l delta_l,
+    /// Psi_u = Psi_k + Psi_l - Psi_0 + kappa_k delta_k delta_k^T + kappa_l delta_l delta_l^T
+    ///         - kappa_u delta_u delta_u^T,
+    /// ```
+    ///
+    /// and nu_u = nu_0 + W_k + W_l. `psi_work` is scratch of length d^2. `None` when
+    /// rounding makes Psi_u numerically indefinite.
+    pub fn log_marginal_of_union(
+        &self,
+        other: &ClusterCache,
+        prior: &NiwPrior,
+        psi_work: &mut [f64],
+    ) -> Option<f64> {
+        let d = self.d;
+        let (mu_0, psi_0, kappa_0) = (prior.mu_0(), prior.psi_0(), prior.kappa_0());
+        let (ka, kb) = (self.kappa_n, other.kappa_n);
+        let kappa_u = ka + kb - kappa_0;
+        for i in 0..d {
+            let (dai, dbi) = (self.mu_n[i] - mu_0[i], other.mu_n[i] - mu_0[i]);
+            let dui = (ka * dai + kb * dbi) / kappa_u;
+            for j in 0..=i {
+                let (daj, dbj) = (self.mu_n[j] - mu_0[j], other.mu_n[j] - mu_0[j]);
+                let duj = (ka * daj + kb * dbj) / kappa_u;
+                psi_work[i * d + j] = self.psi_n[i * d + j] + other.psi_n[i * d + j]
+                    - psi_0[i * d + j]
+                    + ka * dai * daj
+                    + kb * dbi * dbj
+                    - kappa_u * dui * duj;
+                psi_work[j * d + i] = psi_work[i * d + j];
+            }
+        }
+        crate::linalg::cholesky_in_place(psi_work, d).ok()?;
+        let w = self.weight + other.weight;
+        Some(prior.log_marginal_from_posterior(
+            w,
+            kappa_u,
+            prior.nu_0() + w,
+            log_det_from_factor(psi_work, d),
+        ))
     }
 
     /// ln m(X_k) of the cluster's points.
@@ -1048,6 +1263,85 @@ mod tests {
             assert_relative_eq!(a.scatter()[j], all.scatter()[j], epsilon = 1e-12);
         }
         assert_relative_eq!(a.mean()[0], all.mean()[0], epsilon = 1e-12);
+    }
+
+    #[test]
+    fn leave_one_out_gain_equals_remove_then_gain() {
+        let p = prior2();
+        let x = pts();
+        let (mut a, mut b) = ([0.0; 2], [0.0; 2]);
+        for w in [[1.0; 5], [1.0, 0.3, 2.0, 1.0, 0.8]] {
+            let mut c = ClusterCache::empty(&p);
+            for i in 0..5 {
+                c.add(&x[i * 2..i * 2 + 2], w[i], &mut a, &mut b);
+            }
+            for i in 0..5 {
+                let xi = &x[i * 2..i * 2 + 2];
+                let loo = c.log_marginal_loss(xi, w[i], &mut a, &mut b).unwrap();
+                let mut without = c.clone();
+                without.remove(xi, w[i], &p, &mut a, &mut b);
+                let gain = without.log_marginal_gain(xi, w[i], &mut a, &mut b);
+                assert_relative_eq!(loo, gain, epsilon = 1e-10);
+                assert_relative_eq!(
+                    c.ln_crp_rejoin(w[i]),
+                    ln_gamma(c.weight) - ln_gamma(without.weight),
+                    epsilon = 1e-12
+                );
+            }
+        }
+        // A single member has no leave-one-out gain.
+        let mut c = ClusterCache::empty(&p);
+        c.add(&x[0..2], 1.0, &mut a, &mut b);
+        assert!(c.log_marginal_loss(&x[0..2], 1.0, &mut a, &mut b).is_none());
+    }
+
+    #[test]
+    fn union_marginal_from_posteriors_matches_the_pooled_points() {
+        let p = prior2();
+        let x = pts();
+        let w = [1.0, 0.3, 2.0, 1.0, 0.8];
+        let (mut a, mut b) = ([0.0; 2], [0.0; 2]);
+        let (mut ca, mut cb) = (ClusterCache::empty(&p), ClusterCache::empty(&p));
+        let mut pooled = WeightedStats::new(2);
+        for i in 0..5 {
+            let xi = &x[i * 2..i * 2 + 2];
+            if i < 2 {
+                ca.add(xi, w[i], &mut a, &mut b);
+            } else {
+                cb.add(xi, w[i], &mut a, &mut b);
+            }
+            pooled.observe(xi, w[i]);
+        }
+        let mut work = [0.0; 4];
+        let union = ca.log_marginal_of_union(&cb, &p, &mut work).unwrap();
+        assert_relative_eq!(
+            union,
+            p.log_marginal_likelihood(&pooled).unwrap(),
+            epsilon = 1e-10
+        );
+    }
+
+    #[test]
+    fn predictive_above_is_exact_or_far_below_the_floor() {
+        let p = prior2();
+        let x = pts();
+        let (mut a, mut b) = ([0.0; 2], [0.0; 2]);
+        let mut c = ClusterCache::empty(&p);
+        for i in 0..5 {
+            c.add(&x[i * 2..i * 2 + 2], 1.0, &mut a, &mut b);
+        }
+        for far in [0.0, 3.0, 1e3, 1e6] {
+            let y = [far, -far];
+            let exact = c.log_predictive(&y, &mut a, &mut b);
+            for floor in [exact - 1.0, exact + 1e-9, exact + 50.0, f64::NEG_INFINITY] {
+                let v = c.log_predictive_above(&y, floor, &mut a, &mut b);
+                if v == f64::NEG_INFINITY {
+                    assert!(exact < floor);
+                } else {
+                    assert_eq!(v, exact);
+                }
+            }
+        }
     }
 
     #[test]

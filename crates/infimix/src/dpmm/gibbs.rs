@@ -178,9 +178,15 @@ pub struct GibbsSampler {
     logp: Vec<f64>,
     pub(crate) diff: Vec<f64>,
     pub(crate) work: Vec<f64>,
+    /// Scratch of length d^2 (split-merge's union posterior).
+    pub(crate) psi_work: Vec<f64>,
 }
 
 pub(crate) const NONE: usize = usize::MAX;
+
+/// exp(-x) is exactly 0 in f64 for x > 745.14: log-probabilities this far below the
+/// largest contribute nothing to a draw.
+pub(crate) const UNDERFLOW: f64 = 746.0;
 
 impl GibbsSampler {
     /// A sampler for the points `data` (flat, n x d, point i at `data[i*d..(i+1)*d]`),
@@ -227,6 +233,7 @@ impl GibbsSampler {
             logp: Vec::new(),
             diff,
             work,
+            psi_work: vec![0.0; d * d],
         };
         s.initialise(init, rng)?;
         Ok(s)
@@ -397,6 +404,79 @@ impl GibbsSampler {
         }
     }
 
+    /// One collapsed Gibbs step for point i (in a cluster): draws its label from
+    /// the conditional of the module docs given every other label.
+    ///
+    /// The point's own cluster without it enters through
+    /// [`ClusterCache::log_marginal_loss`] (the same number as removing it and
+    /// calling `log_marginal_gain`, computed from the current factor), so a point
+    /// that stays where it is (most of them, once the chain has mixed) costs no
+    /// rank-one downdate and update; only a move changes the two caches. Terms of
+    /// other clusters that are provably more than 746 nats below the largest so
+    /// far are not computed ([`ClusterCache::log_predictive_above`]): their
+    /// exponentials underflow to exactly 0, so the draw is bit-for-bit that of the
+    /// full computation. Singletons (and the rare case the leave-one-out formula
+    /// is not available) take the plain remove, draw, add path.
+    fn reseat_collapsed<R: Rng + ?Sized>(&mut self, i: usize, rng: &mut R) {
+        let d = self.d;
+        let w = self.label_weight(i);
+        let k0 = self.labels[i];
+        let x = &self.data[i * d..(i + 1) * d];
+        let own = &self.slots[k0];
+        let Some(own_gain) = own.log_marginal_loss(x, w, &mut self.diff, &mut self.work) else {
+            self.remove_point(i);
+            let k = self.draw_label_collapsed(i, rng);
+            self.add_point(i, k);
+            return;
+        };
+        // ln Gamma(W_k) - ln Gamma(W_k - w): the Chinese-restaurant term of rejoining.
+        let own_crp = if w == 1.0 {
+            own.ln_weight_less_one
+        } else {
+            own.ln_gamma_weight() - ln_gamma(own.weight - w)
+        };
+        let own_lp = own_crp + own_gain;
+        let new_lp = self.alpha.ln() + self.new_table[i];
+        let mut floor = own_lp.max(new_lp) - UNDERFLOW;
+        self.logp.clear();
+        let mut own_pos = usize::MAX;
+        for (pos, &k) in self.occupied.iter().enumerate() {
+            let lp = if k == k0 {
+                own_pos = pos;
+                own_lp
+            } else {
+                let c = &self.slots[k];
+                if w == 1.0 {
+                    c.ln_weight
+                        + c.log_predictive_above(
+                            x,
+                            floor - c.ln_weight,
+                            &mut self.diff,
+                            &mut self.work,
+                        )
+                } else {
+                    ln_gamma(c.weight + w) - c.ln_gamma_weight()
+                        + c.log_marginal_gain(x, w, &mut self.diff, &mut self.work)
+                }
+            };
+            floor = floor.max(lp - UNDERFLOW);
+            self.logp.push(lp);
+        }
+        self.logp.push(new_lp);
+        let choice = sample_log_categorical(&mut self.logp, rng);
+        if choice == own_pos {
+            return;
+        }
+        // The own cluster keeps at least one point, so `occupied` keeps its order.
+        self.remove_point(i);
+        let k = if choice == self.occupied.len() {
+            self.open_slot()
+        } else {
+            self.occupied[choice]
+        };
+        self.add_point(i, k);
+    }
+
     /// Draws a slot for point i from the uncollapsed conditional, given theta.
     fn draw_label_uncollapsed<R: Rng + ?Sized>(
         &mut self,
@@ -435,9 +515,7 @@ impl GibbsSampler {
             Variant::Collapsed => {
                 for idx in 0..self.active_points.len() {
                     let i = self.active_points[idx];
-                    self.remove_point(i);
-                    let k = self.draw_label_collapsed(i, rng);
-                    self.add_point(i, k);
+                    self.reseat_collapsed(i, rng);
                 }
             }
             Variant::Uncollapsed => {
@@ -651,7 +729,11 @@ pub(crate) fn sample_log_categorical<R: Rng + ?Sized>(logp: &mut [f64], rng: &mu
     }
     let mut acc = 0.0;
     for v in logp.iter_mut() {
-        acc += (*v - m).exp();
+        let t = *v - m;
+        // exp(t) underflows to exactly 0 below -745.14: skip the call.
+        if t > -UNDERFLOW {
+            acc += t.exp();
+        }
         *v = acc;
     }
     let u = rng.random::<f64>() * acc;

@@ -3,9 +3,11 @@
 //!
 //! One proposal: pick two distinct points i and j uniformly. Let S be the other
 //! points of their clusters. The launch state puts i in cluster A, j in cluster B
-//! and each point of S in A or B at random, then runs `intermediate_scans`
-//! restricted Gibbs scans (each point of S reseated between A and B only, by the
-//! collapsed conditional).
+//! and each point of S with the nearer of x_i and x_j (Jain and Neal draw this
+//! split at random; any rule that depends only on i, j and S keeps the moves
+//! reversible, see [`launch`]), then runs `intermediate_scans` restricted Gibbs
+//! scans (each point of S reseated between A and B only, by the collapsed
+//! conditional).
 //!
 //! - If i and j share a cluster, propose the split produced by one more restricted
 //!   scan from the launch state, with proposal probability q(split) = the product of
@@ -16,6 +18,14 @@
 //!   where q(original split) is the probability that the restricted scan from the
 //!   launch state would have produced the current two clusters.
 //!
+//! **Cost.** A merge proposal draws u first and is rejected before any scan when
+//! ln u is above the ratio without q (q <= 1, so the full ratio cannot be larger):
+//! the same decisions, at O(d^3) for clusters that are clearly apart (the merged
+//! marginal comes from the two posteriors, [`ClusterCache::log_marginal_of_union`]).
+//! Restricted scans use the leave-one-out gain ([`ClusterCache::log_marginal_loss`])
+//! so that members that stay cost no factor updates, and only the final scan
+//! computes ln q.
+//!
 //! The weighted Chinese-restaurant terms are those of the joint in
 //! [`super::gibbs`]: ln p(z) = K ln alpha + sum_k ln Gamma(W_k) + const.
 //! Well-separated clusters split or merge in one move instead of through a long
@@ -23,7 +33,7 @@
 
 use super::gibbs::GibbsSampler;
 use crate::error::{Error, Result};
-use crate::niw::ClusterCache;
+use crate::niw::{ClusterCache, WeightedStats};
 use crate::special::ln_gamma;
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
@@ -109,11 +119,17 @@ fn ln_crp_join(c: &ClusterCache, w: f64) -> f64 {
 }
 
 /// One restricted Gibbs scan over the members. With `forced`, each member is put
-/// on its given side instead of sampled. Returns ln q of the choices made.
+/// on its given side instead of sampled. Returns ln q of the choices made
+/// (0 unless `want_q`).
+///
+/// A member's own side without it enters through
+/// [`ClusterCache::log_marginal_loss`] (the same conditional as removing it first),
+/// so a member that stays costs no downdate and update of the factors.
 fn restricted_scan<R: Rng + ?Sized>(
     s: &mut GibbsSampler,
     r: &mut Restricted,
     forced: Option<&[bool]>,
+    want_q: bool,
     rng: &mut R,
 ) -> f64 {
     let d = s.d;
@@ -122,31 +138,128 @@ fn restricted_scan<R: Rng + ?Sized>(
         let k = r.members[m];
         let w = s.weights[k];
         let x = &s.data[k * d..(k + 1) * d];
-        if r.in_a[m] {
-            r.a.remove(x, w, &s.prior, &mut s.diff, &mut s.work);
+        let was_a = r.in_a[m];
+        let (own, other) = if was_a {
+            (&mut r.a, &mut r.b)
         } else {
-            r.b.remove(x, w, &s.prior, &mut s.diff, &mut s.work);
-        }
-        let la = ln_crp_join(&r.a, w) + r.a.log_marginal_gain(x, w, &mut s.diff, &mut s.work);
-        let lb = ln_crp_join(&r.b, w) + r.b.log_marginal_gain(x, w, &mut s.diff, &mut s.work);
-        // p(A) = 1 / (1 + exp(lb - la)), in log space.
-        let ln_pa = -(lb - la).exp().ln_1p();
-        let ln_pa = if ln_pa.is_finite() { ln_pa } else { la - lb };
-        let ln_pb = -(la - lb).exp().ln_1p();
-        let ln_pb = if ln_pb.is_finite() { ln_pb } else { lb - la };
+            (&mut r.b, &mut r.a)
+        };
+        // ln of the two unnormalised conditionals, own side first.
+        let (l_own, removed) = match own.log_marginal_loss(x, w, &mut s.diff, &mut s.work) {
+            Some(g) => (own.ln_crp_rejoin(w) + g, false),
+            None => {
+                own.remove(x, w, &s.prior, &mut s.diff, &mut s.work);
+                (
+                    ln_crp_join(own, w) + own.log_marginal_gain(x, w, &mut s.diff, &mut s.work),
+                    true,
+                )
+            }
+        };
+        let l_other =
+            ln_crp_join(other, w) + other.log_marginal_gain(x, w, &mut s.diff, &mut s.work);
+        let (la, lb) = if was_a {
+            (l_own, l_other)
+        } else {
+            (l_other, l_own)
+        };
+        // p(A) = 1 / (1 + exp(lb - la)) from one exponential, e = exp(-|lb - la|) <= 1;
+        // ln p(A) and ln p(B) (one more ln_1p) only for the scan whose q is needed.
+        let delta = lb - la;
+        let e = (-delta.abs()).exp();
+        let p_a = if delta <= 0.0 {
+            1.0 / (1.0 + e)
+        } else {
+            e / (1.0 + e)
+        };
         let to_a = match forced {
             Some(f) => f[m],
-            None => rng.random::<f64>() < ln_pa.exp(),
+            None => rng.random::<f64>() < p_a,
         };
-        log_q += if to_a { ln_pa } else { ln_pb };
+        if want_q {
+            // ln p(more likely side) = -ln(1 + e), the other side -|delta| - ln(1 + e).
+            let l1 = e.ln_1p();
+            let a_more_likely = delta <= 0.0;
+            log_q += if to_a == a_more_likely {
+                -l1
+            } else {
+                -delta.abs() - l1
+            };
+        }
         r.in_a[m] = to_a;
-        if to_a {
-            r.a.add(x, w, &mut s.diff, &mut s.work);
+        if to_a == was_a {
+            if removed {
+                own.add(x, w, &mut s.diff, &mut s.work);
+            }
         } else {
-            r.b.add(x, w, &mut s.diff, &mut s.work);
+            if !removed {
+                own.remove(x, w, &s.prior, &mut s.diff, &mut s.work);
+            }
+            other.add(x, w, &mut s.diff, &mut s.work);
         }
     }
     log_q
+}
+
+/// The launch state of a proposal for the anchors i and j and the members S: i in
+/// A, j in B, each member of S with the anchor it is nearer to (Euclidean; ties to
+/// A), the two caches built from sufficient statistics (one factorisation each).
+///
+/// Jain and Neal (2004) start from a random split, but any launch that depends only
+/// on i, j and S (not on how S is split now) keeps the moves reversible: the split
+/// and the merge that undoes it build the same launch state, and only the final
+/// restricted scan's probability q enters the acceptance ratio. A launch near a
+/// sensible split needs fewer intermediate scans to propose one.
+fn launch(s: &mut GibbsSampler, i: usize, j: usize, members: Vec<usize>) -> Restricted {
+    let d = s.d;
+    let (xi, xj) = (&s.data[i * d..(i + 1) * d], &s.data[j * d..(j + 1) * d]);
+    let mut stats_a = WeightedStats::new(d);
+    let mut stats_b = WeightedStats::new(d);
+    stats_a.observe(xi, s.weights[i]);
+    stats_b.observe(xj, s.weights[j]);
+    let in_a: Vec<bool> = members
+        .iter()
+        .map(|&k| {
+            let x = &s.data[k * d..(k + 1) * d];
+            let to_a = sq_dist(x, xi) <= sq_dist(x, xj);
+            if to_a {
+                stats_a.observe(x, s.weights[k]);
+            } else {
+                stats_b.observe(x, s.weights[k]);
+            }
+            to_a
+        })
+        .collect();
+    let n_a = 1 + in_a.iter().filter(|&&a| a).count();
+    let n_b = 1 + members.len() + 1 - n_a;
+    let mut r = Restricted {
+        a: ClusterCache::empty(&s.prior),
+        b: ClusterCache::empty(&s.prior),
+        in_a,
+        members,
+    };
+    let ok = r.a.set_from_stats(&s.prior, &stats_a, n_a).is_ok()
+        && r.b.set_from_stats(&s.prior, &stats_b, n_b).is_ok();
+    if !ok {
+        // Rounding made a scatter matrix indefinite: build the caches point by point.
+        r.a.reset(&s.prior);
+        r.b.reset(&s.prior);
+        r.a.add(xi, s.weights[i], &mut s.diff, &mut s.work);
+        r.b.add(xj, s.weights[j], &mut s.diff, &mut s.work);
+        for (m, &k) in r.members.iter().enumerate() {
+            let x = &s.data[k * d..(k + 1) * d];
+            if r.in_a[m] {
+                r.a.add(x, s.weights[k], &mut s.diff, &mut s.work);
+            } else {
+                r.b.add(x, s.weights[k], &mut s.diff, &mut s.work);
+            }
+        }
+    }
+    r
+}
+
+#[inline]
+fn sq_dist(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(u, v)| (u - v) * (u - v)).sum()
 }
 
 fn propose_one<R: Rng + ?Sized>(s: &mut GibbsSampler, rng: &mut R, stats: &mut SplitMergeStats) {
@@ -162,101 +275,108 @@ fn propose_one<R: Rng + ?Sized>(s: &mut GibbsSampler, rng: &mut R, stats: &mut S
     }
     let (i, j) = (s.active_points[ia], s.active_points[ib]);
     let (ci, cj) = (s.labels[i], s.labels[j]);
+    let ln_alpha = s.alpha.ln();
+    // A merge is accepted when ln u < bound + ln q(original split), where bound is
+    // the ratio of the joint densities and ln q <= 0. Drawing u first and rejecting
+    // when ln u >= bound, before the launch state is built, makes the same
+    // decisions (the launch only matters through ln q): most merge proposals of
+    // well-separated clusters then cost O(d^3) instead of restricted scans over
+    // both clusters. The bound needs ln m(X_A u X_B), computed from the two
+    // posteriors.
+    let merge_test = if ci == cj {
+        None
+    } else {
+        let ln_u = rng.random::<f64>().ln();
+        let (a, b) = (&s.slots[ci], &s.slots[cj]);
+        let union = a.log_marginal_of_union(b, &s.prior, &mut s.psi_work);
+        let bound = union.map(|lm_union| {
+            -ln_alpha + ln_gamma(a.weight + b.weight) - ln_gamma(a.weight) - ln_gamma(b.weight)
+                + lm_union
+                - a.log_marginal(&s.prior)
+                - b.log_marginal(&s.prior)
+        });
+        if let Some(bound) = bound
+            && !(ln_u < bound)
+        {
+            stats.merges_proposed += 1;
+            return;
+        }
+        Some((ln_u, bound))
+    };
     let members: Vec<usize> = s
         .active_points
         .iter()
         .copied()
         .filter(|&k| k != i && k != j && (s.labels[k] == ci || s.labels[k] == cj))
         .collect();
-    // Launch state: i in A, j in B, the rest at random, then intermediate scans.
-    let mut r = Restricted {
-        a: ClusterCache::empty(&s.prior),
-        b: ClusterCache::empty(&s.prior),
-        in_a: (0..members.len()).map(|_| rng.random::<bool>()).collect(),
-        members,
-    };
-    r.a.add(
-        &s.data[i * d..(i + 1) * d],
-        s.weights[i],
-        &mut s.diff,
-        &mut s.work,
-    );
-    r.b.add(
-        &s.data[j * d..(j + 1) * d],
-        s.weights[j],
-        &mut s.diff,
-        &mut s.work,
-    );
-    for m in 0..r.members.len() {
-        let k = r.members[m];
-        let x = &s.data[k * d..(k + 1) * d];
-        if r.in_a[m] {
-            r.a.add(x, s.weights[k], &mut s.diff, &mut s.work);
-        } else {
-            r.b.add(x, s.weights[k], &mut s.diff, &mut s.work);
-        }
-    }
+    // Launch state: i in A, j in B, each other member with the nearer of x_i and
+    // x_j, then intermediate scans.
+    let mut r = launch(s, i, j, members);
     for _ in 0..s.params.split_merge.intermediate_scans {
-        restricted_scan(s, &mut r, None, rng);
+        restricted_scan(s, &mut r, None, false, rng);
     }
-    let ln_alpha = s.alpha.ln();
-    if ci == cj {
-        stats.splits_proposed += 1;
-        let log_q = restricted_scan(s, &mut r, None, rng);
-        let whole = &s.slots[ci];
-        let log_ratio = ln_alpha + ln_gamma(r.a.weight) + ln_gamma(r.b.weight)
-            - ln_gamma(whole.weight)
-            + r.a.log_marginal(&s.prior)
-            + r.b.log_marginal(&s.prior)
-            - whole.log_marginal(&s.prior)
-            - log_q;
-        if accept(log_ratio, rng) {
-            stats.splits_accepted += 1;
-            let new = s.open_slot();
-            s.labels[i] = new;
-            for (m, &k) in r.members.iter().enumerate() {
-                if r.in_a[m] {
-                    s.labels[k] = new;
+    match merge_test {
+        None => {
+            stats.splits_proposed += 1;
+            let log_q = restricted_scan(s, &mut r, None, true, rng);
+            let whole = &s.slots[ci];
+            let log_ratio = ln_alpha + ln_gamma(r.a.weight) + ln_gamma(r.b.weight)
+                - ln_gamma(whole.weight)
+                + r.a.log_marginal(&s.prior)
+                + r.b.log_marginal(&s.prior)
+                - whole.log_marginal(&s.prior)
+                - log_q;
+            if accept(log_ratio, rng) {
+                stats.splits_accepted += 1;
+                let new = s.open_slot();
+                s.labels[i] = new;
+                for (m, &k) in r.members.iter().enumerate() {
+                    if r.in_a[m] {
+                        s.labels[k] = new;
+                    }
                 }
+                s.slots[new] = r.a;
+                s.slots[ci] = r.b;
             }
-            s.slots[new] = r.a;
-            s.slots[ci] = r.b;
         }
-    } else {
-        stats.merges_proposed += 1;
-        let original: Vec<bool> = r.members.iter().map(|&k| s.labels[k] == ci).collect();
-        let log_q = restricted_scan(s, &mut r, Some(&original), rng);
-        let mut merged = s.slots[ci].clone();
-        for &k in r
-            .members
-            .iter()
-            .filter(|&&k| s.labels[k] == cj)
-            .chain(std::iter::once(&j))
-        {
-            merged.add(
-                &s.data[k * d..(k + 1) * d],
-                s.weights[k],
-                &mut s.diff,
-                &mut s.work,
-            );
-        }
-        let (a, b) = (&s.slots[ci], &s.slots[cj]);
-        let log_ratio =
-            -ln_alpha + ln_gamma(merged.weight) - ln_gamma(a.weight) - ln_gamma(b.weight)
-                + merged.log_marginal(&s.prior)
-                - a.log_marginal(&s.prior)
-                - b.log_marginal(&s.prior)
-                + log_q;
-        if accept(log_ratio, rng) {
-            stats.merges_accepted += 1;
-            s.labels[j] = ci;
-            for &k in &r.members {
-                if s.labels[k] == cj {
-                    s.labels[k] = ci;
+        Some((ln_u, bound)) => {
+            stats.merges_proposed += 1;
+            let original: Vec<bool> = r.members.iter().map(|&k| s.labels[k] == ci).collect();
+            let log_q = restricted_scan(s, &mut r, Some(&original), true, rng);
+            let mut merged = s.slots[ci].clone();
+            for &k in r
+                .members
+                .iter()
+                .filter(|&&k| s.labels[k] == cj)
+                .chain(std::iter::once(&j))
+            {
+                merged.add(
+                    &s.data[k * d..(k + 1) * d],
+                    s.weights[k],
+                    &mut s.diff,
+                    &mut s.work,
+                );
+            }
+            let (a, b) = (&s.slots[ci], &s.slots[cj]);
+            // The bound from the posteriors when it exists (the same number as from
+            // the merged points, up to rounding), so that both tests use one value.
+            let bound = bound.unwrap_or_else(|| {
+                -ln_alpha + ln_gamma(merged.weight) - ln_gamma(a.weight) - ln_gamma(b.weight)
+                    + merged.log_marginal(&s.prior)
+                    - a.log_marginal(&s.prior)
+                    - b.log_marginal(&s.prior)
+            });
+            if ln_u < bound + log_q {
+                stats.merges_accepted += 1;
+                s.labels[j] = ci;
+                for &k in &r.members {
+                    if s.labels[k] == cj {
+                        s.labels[k] = ci;
+                    }
                 }
+                s.slots[ci] = merged;
+                s.close_slot(cj);
             }
-            s.slots[ci] = merged;
-            s.close_slot(cj);
         }
     }
 }

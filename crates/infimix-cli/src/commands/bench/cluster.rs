@@ -57,13 +57,26 @@ pub struct Args {
     /// Turn split-merge moves off (Gibbs).
     #[arg(long)]
     pub no_split_merge: bool,
+    /// Also write the generated data to this CSV file (no header; one point per
+    /// row, d coordinates in 17 significant digits then the true label), so that
+    /// another library can be timed on exactly the same points.
+    #[arg(long, value_name = "FILE")]
+    pub save_data: Option<std::path::PathBuf>,
+    /// Worker threads for VI (default: all cores); the result does not depend on
+    /// it. Gibbs sampling is sequential.
+    #[arg(long)]
+    pub threads: Option<usize>,
 }
 
 /// The printed result.
 #[derive(Debug, Serialize)]
 struct Out {
+    /// The whole fit: initialisation and every sweep.
     seconds: f64,
+    /// The sweeps alone (initialisation excluded), per sweep.
     seconds_per_sweep: f64,
+    /// The initialisation (Gibbs: sequential seating; VI: k-means++).
+    init_seconds: f64,
     nmi: f64,
     clusters: usize,
     n: usize,
@@ -99,6 +112,20 @@ pub fn generate(n: usize, d: usize, k: usize, seed: u64) -> Result<(Vec<f64>, Ve
     Ok((data, labels))
 }
 
+/// Writes the points and their true labels as CSV rows `x_1,...,x_d,label`.
+fn save_data(path: &std::path::Path, data: &[f64], truth: &[usize], d: usize) -> Result<()> {
+    use std::fmt::Write as _;
+    let mut out = String::with_capacity(truth.len() * (d * 24 + 4));
+    for (x, label) in data.chunks(d).zip(truth) {
+        for v in x {
+            let _ = write!(out, "{v:.17e},");
+        }
+        let _ = writeln!(out, "{label}");
+    }
+    std::fs::write(path, out)
+        .map_err(|e| anyhow::anyhow!("cannot write --save-data {}: {e}", path.display()))
+}
+
 pub fn run(_ctx: &Context, args: Args) -> Result<()> {
     if args.n == 0 || args.d == 0 || args.k == 0 || args.sweeps == 0 {
         bail!("--n, --d, --k and --sweeps must be at least 1");
@@ -111,45 +138,58 @@ pub fn run(_ctx: &Context, args: Args) -> Result<()> {
         );
     }
     let (data, truth) = generate(args.n, args.d, args.k, args.seed)?;
+    if let Some(path) = &args.save_data {
+        save_data(path, &data, &truth, args.d)?;
+    }
     let prior = NiwPrior::from_data(&data, args.d, None)?;
     let mut rng = ChaCha8Rng::seed_from_u64(args.seed);
     rng.set_stream(2);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.threads.unwrap_or(0))
+        .build()?;
     let start = std::time::Instant::now();
     let mut done = args.sweeps;
-    let (labels, clusters) = match args.method {
-        Method::Gibbs => {
-            let mut params = GibbsParams::default();
-            if args.no_split_merge {
-                params.split_merge.enabled = false;
-            }
-            let mut s = GibbsSampler::new(prior, &data, None, params, &Init::Sequential, &mut rng)?;
-            for _ in 0..args.sweeps {
-                s.sweep(&mut rng)?;
-            }
-            (s.labels(), s.clusters())
-        }
-        Method::Vi => {
-            let params = ViParams {
-                truncation: (5 * args.k).max(2),
-                max_iter: args.sweeps,
-                ..ViParams::default()
-            };
-            let mut s = ViState::new(prior, &data, None, &params, &mut rng)?;
-            for it in 0..args.sweeps {
-                if s.step()?.converged {
-                    done = it + 1;
-                    break;
+    let mut init_seconds = 0.0;
+    let (labels, clusters) = pool.install(|| -> Result<(Vec<usize>, usize)> {
+        Ok(match args.method {
+            Method::Gibbs => {
+                let mut params = GibbsParams::default();
+                if args.no_split_merge {
+                    params.split_merge.enabled = false;
                 }
+                let mut s =
+                    GibbsSampler::new(prior, &data, None, params, &Init::Sequential, &mut rng)?;
+                init_seconds = start.elapsed().as_secs_f64();
+                for _ in 0..args.sweeps {
+                    s.sweep(&mut rng)?;
+                }
+                (s.labels(), s.clusters())
             }
-            let labels = s.labels()?;
-            let k = s.mixture()?.n_components();
-            (labels, k)
-        }
-    };
+            Method::Vi => {
+                let params = ViParams {
+                    truncation: (5 * args.k).max(2),
+                    max_iter: args.sweeps,
+                    ..ViParams::default()
+                };
+                let mut s = ViState::new(prior, &data, None, &params, &mut rng)?;
+                init_seconds = start.elapsed().as_secs_f64();
+                for it in 0..args.sweeps {
+                    if s.step()?.converged {
+                        done = it + 1;
+                        break;
+                    }
+                }
+                let labels = s.labels()?;
+                let k = s.mixture()?.n_components();
+                (labels, k)
+            }
+        })
+    })?;
     let seconds = start.elapsed().as_secs_f64();
     let out = Out {
         seconds,
-        seconds_per_sweep: seconds / done as f64,
+        seconds_per_sweep: (seconds - init_seconds) / done as f64,
+        init_seconds,
         nmi: nmi(&labels, &truth)?,
         clusters,
         n: args.n,
