@@ -188,7 +188,7 @@ fn experiment_and_kill(args: &[&str], out: &Path, runs: usize) {
         .arg("--out")
         .arg(out)
         .arg("--resume")
-        .env("INFIMIX_TEST_CHECKPOINT_DELAY_MS", "400")
+        .env("INFIMIX_TEST_CHECKPOINT_DELAY_MS", "500")
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
         .spawn()
@@ -215,7 +215,7 @@ fn himmelblau_thesis_killed_and_resumed_ends_identical() {
     let args = [
         "himmelblau-thesis",
         "--seeds",
-        "2",
+        "3",
         "--iterations",
         "3",
         "--samples",
@@ -238,16 +238,16 @@ fn himmelblau_thesis_killed_and_resumed_ends_identical() {
     ] {
         assert!(uninterrupted.join(png).is_file(), "{png}");
     }
-    // Killed after 2 of its 8 runs, then after 5, then resumed to the end.
+    // Killed after 2 of its 12 runs, then after 6, then resumed to the end.
     let out = dir.path().join("killed");
     experiment_and_kill(&args, &out, 2);
-    experiment_and_kill(&args, &out, 5);
+    experiment_and_kill(&args, &out, 6);
     let saved = saved_runs(&out.join("checkpoint.json"));
-    assert!((5..8).contains(&saved), "{saved} runs saved");
+    assert!((6..12).contains(&saved), "{saved} runs saved");
     experiment(&args, &out, true);
     same_files(&out, &reference, "after kill and resume");
     let mut other = args;
-    other[2] = "3";
+    other[2] = "2";
     refuses_other_settings(&other, &out);
 }
 
