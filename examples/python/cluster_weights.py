@@ -1,15 +1,15 @@
 """Clustering with sample weights, next to scikit-learn's BayesianGaussianMixture.
 
-10 000 points from 10 Gaussian clusters in 2-D. Three fits:
+10 000 points from 10 Gaussian clusters in 2-D. Four fits:
 
 1. infimix's DirichletProcessGaussianMixture (collapsed Gibbs sampling with
    split-merge moves) on the points;
 2. the same on a weighted summary of the points: each point rounded to a grid of
    step 0.1 and the distinct grid points weighted by their counts (scikit-learn's
    BayesianGaussianMixture has no sample_weight, so it cannot fit such data);
-3. scikit-learn's BayesianGaussianMixture (variational, Dirichlet-process prior,
-   truncated at 20 components, 20 components being what it needs to find 10) on
-   the points.
+3. infimix's variational inference on the points;
+4. scikit-learn's BayesianGaussianMixture (variational, Dirichlet-process prior,
+   truncated at 20 components) on the points.
 
 For each: the time, the number of components it uses (weight > 1%) and the
 normalised mutual information (NMI) of its labels with the true clusters.
