@@ -7,8 +7,9 @@ use anyhow::{Context as _, Result, bail};
 use clap::Parser;
 use infimix::metrics::niching::{ACCURACY_LEVELS, count_global_optima, peak_ratio, success_rate};
 use infimix::problems::cec2013::{Cec2013, N_PROBLEMS};
-use infimix::search::algorithms::{ALGORITHMS, build};
+use infimix::search::algorithms::ALGORITHMS;
 use infimix::search::driver::{self, RunOptions};
+use infimix::search::state::AlgorithmParams;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
@@ -25,9 +26,15 @@ published results.\n\nExample:\n  infimix bench niching --algo dp-reps --problem
 --cec-data DIR --out out/niching"
 )]
 pub struct Args {
-    /// The algorithm: dp-reps, dp-reps-thesis or reps.
+    /// The algorithm, with its default hyperparameters: dp-reps, dp-reps-thesis,
+    /// reps, hireps:K or ladips:K (K options).
     #[arg(long, short, default_value = "dp-reps")]
     pub algo: String,
+    /// A run file whose [algorithm] table (name and hyperparameters, see
+    /// `infimix solve --print-config`) replaces --algo; its other keys are
+    /// ignored (the benchmark sets budget and seeds).
+    #[arg(long, value_name = "FILE", conflicts_with = "algo")]
+    pub config: Option<PathBuf>,
     /// The problems: a list of numbers and ranges, e.g. 1-20 or 1-5,10.
     #[arg(long, default_value = "1-20")]
     pub problems: String,
@@ -116,14 +123,30 @@ pub struct ProblemScore {
     pub mean_seconds: f64,
 }
 
-pub fn run(ctx: &Context, args: Args) -> Result<()> {
-    if !infimix::search::algorithms::is_known(&args.algo) {
-        bail!(
-            "--algo {}: choose one of {}",
-            args.algo,
-            ALGORITHMS.join(", ")
-        );
-    }
+pub fn run(ctx: &Context, mut args: Args) -> Result<()> {
+    let params = match &args.config {
+        Some(path) => {
+            let file = crate::state_file::read_run_file(path)?;
+            if !file.has_algorithm {
+                bail!(
+                    "{}: the run file has no [algorithm] table; add one (see `infimix solve --print-config`) or use --algo",
+                    path.display()
+                );
+            }
+            args.algo = file.config.algorithm.name().to_string();
+            file.config.algorithm
+        }
+        None => {
+            if !infimix::search::algorithms::is_known(&args.algo) {
+                bail!(
+                    "--algo {}: choose one of {}",
+                    args.algo,
+                    ALGORITHMS.join(", ")
+                );
+            }
+            AlgorithmParams::from_name(&args.algo)?
+        }
+    };
     if args.runs == 0 {
         bail!("--runs must be at least 1");
     }
@@ -144,6 +167,7 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
     let ck_path = args.out.join("checkpoint.json");
     let key = serde_json::json!({
         "algorithm": args.algo,
+        "params": params,
         "problems": problems,
         "runs": args.runs,
         "seed": args.seed,
@@ -170,7 +194,7 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
     let ck = std::sync::Mutex::new(ck);
     pool.install(|| {
         todo.par_iter().try_for_each(|&(i, r)| -> Result<()> {
-            let s = score_run(&instances[i], &args.algo, args.seed + r as u64, r)?;
+            let s = score_run(&instances[i], &params, args.seed + r as u64, r)?;
             let mut ck = ck.lock().map_err(|_| anyhow::anyhow!("a run panicked"))?;
             ck.done.push(s);
             ck.save(&ck_path)?;
@@ -307,10 +331,7 @@ fn write_report(args: &Args, table: &[ProblemScore], scores: &[RunScore], wall: 
         ("base seed (run r uses seed + r)", args.seed.to_string()),
         ("wall time", format!("{wall:.1} s")),
     ]);
-    r.code(&format!(
-        "infimix bench niching --algo {} --problems {} --runs {} --seed {}",
-        args.algo, args.problems, args.runs, args.seed
-    ));
+    r.code(&command_line(args));
     r.heading("Peak ratio and success rate");
     let mut header = vec!["problem".to_string(), "optima".to_string()];
     for eps in ACCURACY_LEVELS {
@@ -369,10 +390,30 @@ fn write_report(args: &Args, table: &[ProblemScore], scores: &[RunScore], wall: 
     r.write(&args.out.join("report.html"))
 }
 
-fn score_run(p: &Cec2013, algo: &str, seed: u64, run_index: usize) -> Result<RunScore> {
+/// The command that reruns this benchmark.
+fn command_line(args: &Args) -> String {
+    let algo = match &args.config {
+        Some(path) => format!("--config {}", path.display()),
+        None => format!("--algo {}", args.algo),
+    };
+    format!(
+        "infimix bench niching {algo} --problems {} --runs {} --seed {}",
+        args.problems, args.runs, args.seed
+    )
+}
+
+fn score_run(
+    p: &Cec2013,
+    params: &AlgorithmParams,
+    seed: u64,
+    run_index: usize,
+) -> Result<RunScore> {
     use infimix::problems::Problem;
     let t = std::time::Instant::now();
-    let mut a = build(algo, seed, p.bounds().clone())?;
+    let mut params = params.clone();
+    params.set_seed(seed);
+    let algo = params.name();
+    let mut a = params.build(p.bounds().clone())?;
     let options = RunOptions {
         max_evaluations: Some(p.max_fes()),
         stop_on_algorithm: false,
@@ -380,7 +421,7 @@ fn score_run(p: &Cec2013, algo: &str, seed: u64, run_index: usize) -> Result<Run
         keep_trace: false,
         ..RunOptions::default()
     };
-    let result = driver::run(a.as_mut(), p, &options)
+    let result = driver::run(&mut a, p, &options)
         .with_context(|| format!("{algo} on cec2013:{}", p.problem()))?;
     let sols: Vec<(Vec<f64>, f64)> = result
         .solutions
@@ -415,15 +456,12 @@ fn markdown(args: &Args, table: &[ProblemScore], wall: f64) -> String {
     let _ = writeln!(
         md,
         "{} runs per problem, each stopped at exactly MaxFEs evaluations; base seed {}; wall time {:.1} s on {} threads.\n\
-Command: `infimix bench niching --algo {} --problems {} --runs {} --seed {}`.\n",
+Command: `{}`.\n",
         args.runs,
         args.seed,
         wall,
         rayon::current_num_threads().min(args.threads.unwrap_or(usize::MAX)),
-        args.algo,
-        args.problems,
-        args.runs,
-        args.seed
+        command_line(args)
     );
     let _ = write!(md, "| problem | optima |");
     for eps in ACCURACY_LEVELS {
