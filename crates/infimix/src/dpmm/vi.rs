@@ -92,7 +92,7 @@ use super::mixture::Mixture;
 use crate::error::{Error, Result};
 use crate::linalg::{Cholesky, forward_solve_sq_norm};
 use crate::niw::{NiwPosterior, NiwPrior, check_data};
-use crate::special::{LN_2PI, digamma, ln_gamma, ln_mv_gamma, log_sum_exp, mv_digamma};
+use crate::special::{LN_2PI, digamma, ln_gamma, ln_mv_gamma, mv_digamma};
 use rand::{Rng, RngExt};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -915,10 +915,29 @@ impl ViState {
 
     /// Updates q(z) in parallel over chunks and returns sum_i w_i ln sum_k exp(rho_ik);
     /// refreshes N_k and sum_i w_i r_ik x_i.
+    ///
+    /// rho_ik = constant_k - (nu_k / 2) ||L_k^{-1} (x_i - m_k)||^2 with the inverse
+    /// factors packed once per iteration into one contiguous table (mean, packed
+    /// L^{-1}, constant, nu_k / 2 per component), so the inner loop multiplies only.
+    /// One exponential per (point, component): e_ik = exp(rho_ik - max_k rho_ik),
+    /// r_ik = e_ik / sum_k e_ik, ln sum_k exp(rho_ik) = max + ln sum_k e_ik; the call
+    /// is skipped below -745.14, where exp is exactly 0.
     fn update_responsibilities(&mut self) -> f64 {
         let (d, t) = (self.d, self.t);
-        let terms = &self.terms;
-        let posteriors = &self.posteriors;
+        let tri = d * (d + 1) / 2;
+        let stride = d + tri + 2;
+        let mut table = vec![0.0; t * stride];
+        for (k, row) in table.chunks_mut(stride).enumerate() {
+            row[..d].copy_from_slice(&self.posteriors[k].mu_n);
+            crate::linalg::invert_lower_packed(
+                self.terms[k].chol.as_slice(),
+                d,
+                &mut row[d..d + tri],
+            );
+            row[d + tri] = self.terms[k].constant;
+            row[d + tri + 1] = self.terms[k].half_nu;
+        }
+        let table = &table;
         let sums: Vec<ChunkSums> = self
             .resp
             .par_chunks_mut(CHUNK * t)
@@ -931,25 +950,28 @@ impl ViState {
                     sx: vec![0.0; t * d],
                 };
                 let mut diff = vec![0.0; d];
-                let mut work = vec![0.0; d];
                 for (i, &wi) in w.iter().enumerate() {
                     let xi = &x[i * d..(i + 1) * d];
                     let ri = &mut r[i * t..(i + 1) * t];
-                    for k in 0..t {
-                        let m = &posteriors[k].mu_n;
-                        for j in 0..d {
-                            diff[j] = xi[j] - m[j];
-                        }
-                        let q =
-                            forward_solve_sq_norm(terms[k].chol.as_slice(), d, &diff, &mut work);
-                        ri[k] = terms[k].constant - terms[k].half_nu * q;
+                    let mut max = f64::NEG_INFINITY;
+                    for (rk, row) in ri.iter_mut().zip(table.chunks_exact(stride)) {
+                        let q = inv_factor_quad(xi, &row[..d], &row[d..d + tri], &mut diff);
+                        let rho = row[d + tri] - row[d + tri + 1] * q;
+                        max = max.max(rho);
+                        *rk = rho;
                     }
-                    let lse = log_sum_exp(ri);
-                    for v in ri.iter_mut() {
-                        *v = (*v - lse).exp();
+                    let mut sum = 0.0;
+                    for rk in ri.iter_mut() {
+                        let v = *rk - max;
+                        *rk = if v > -746.0 { v.exp() } else { 0.0 };
+                        sum += *rk;
+                    }
+                    let inv = 1.0 / sum;
+                    for rk in ri.iter_mut() {
+                        *rk *= inv;
                     }
                     if wi != 0.0 {
-                        out.lse += wi * lse;
+                        out.lse += wi * (max + sum.ln());
                     }
                     accumulate(ri, xi, wi, &mut out.nk, &mut out.sx);
                 }
@@ -965,6 +987,36 @@ impl ViState {
             add_into(&mut self.sx, &s.sx);
         }
         lse
+    }
+}
+
+/// ||M (x - m)||^2 for M = L^{-1} packed by rows (see
+/// [`crate::linalg::invert_lower_packed`]); `diff` is scratch of length d.
+#[inline(always)]
+fn inv_factor_quad(x: &[f64], m: &[f64], inv_l: &[f64], diff: &mut [f64]) -> f64 {
+    match x.len() {
+        2 => {
+            let (a, b) = (x[0] - m[0], x[1] - m[1]);
+            let (y0, y1) = (inv_l[0] * a, inv_l[1] * a + inv_l[2] * b);
+            y0 * y0 + y1 * y1
+        }
+        d => {
+            for ((r, &xj), &mj) in diff.iter_mut().zip(x).zip(m) {
+                *r = xj - mj;
+            }
+            let mut q = 0.0;
+            let mut start = 0;
+            for i in 0..d {
+                let y: f64 = inv_l[start..start + i + 1]
+                    .iter()
+                    .zip(&diff[..=i])
+                    .map(|(a, b)| a * b)
+                    .sum();
+                q += y * y;
+                start += i + 1;
+            }
+            q
+        }
     }
 }
 
