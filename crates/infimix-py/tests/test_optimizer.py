@@ -88,6 +88,8 @@ def test_bad_arguments_are_value_errors_naming_what_to_change():
         Optimizer([0, 1])
     with pytest.raises(ValueError, match="budget"):
         Optimizer(2, budget=0)
+    with pytest.raises(ValueError, match="algo="):
+        Optimizer(2, name="reps")
     with pytest.raises(ValueError, match="hireps:K"):
         Optimizer(2, algo="hireps:x")
     assert "dp-reps" in algorithms()

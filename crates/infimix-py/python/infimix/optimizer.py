@@ -108,6 +108,8 @@ class Optimizer:
         full_budget=False,
         **hyperparameters,
     ):
+        if "name" in hyperparameters:
+            raise ValueError("give the algorithm as algo=..., not as a hyperparameter 'name'")
         lower, upper = _box(bounds)
         _core.check_bounds(lower, upper)
         if seed is None:
