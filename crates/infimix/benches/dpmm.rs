@@ -1,75 +1,119 @@
-//! Speed of the DP-mixture fits on n = 10 000 points in 2-D from 10 well-separated
-//! Gaussian clusters: one collapsed Gibbs sweep (with the default split-merge
-//! proposals), one variational iteration (T = 20), and a whole variational fit.
+//! Speed of the hot paths of the DP-mixture fits (issue 7): the NIW posterior
+//! predictive, one collapsed Gibbs sweep with the default split-merge proposals
+//! (n = 1e3, 1e4, 1e5; d = 2, 8; K = 10), one variational iteration (T = 50).
 //!
-//! Run with `cargo bench -p infimix --bench dpmm`.
+//! Run with `cargo bench -p infimix --bench dpmm`; how to read the output is in
+//! docs/performance.md. Sample sizes and measurement times are kept small so that
+//! `cargo bench` finishes in a few minutes on two cores.
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use infimix::dpmm::gibbs::{GibbsParams, GibbsSampler, Init};
 use infimix::dpmm::mixture::Mixture;
-use infimix::dpmm::vi::{ViParams, ViState, fit_vi};
-use infimix::niw::NiwPrior;
+use infimix::dpmm::vi::{ViParams, ViState};
+use infimix::niw::{ClusterCache, NiwPrior};
 use nalgebra::DMatrix;
-use rand::SeedableRng;
 use rand::rngs::ChaCha8Rng;
+use rand::{RngExt, SeedableRng};
 use std::hint::black_box;
+use std::time::Duration;
 
-const N: usize = 10_000;
-const D: usize = 2;
-
-/// 10 clusters of sd 1 on a grid of spacing 8 (at least 8 sd apart).
-fn data() -> Vec<f64> {
+/// n points in d dimensions from K = 10 unit-covariance Gaussians whose means are
+/// 8 apart along a zig-zag (well separated, every cluster near two others).
+fn data(n: usize, d: usize) -> Vec<f64> {
     let means: Vec<Vec<f64>> = (0..10)
-        .map(|c| vec![8.0 * (c % 4) as f64, 8.0 * (c / 4) as f64])
+        .map(|c| {
+            (0..d)
+                .map(|j| match j {
+                    0 => 8.0 * (c % 4) as f64,
+                    1 => 8.0 * (c / 4) as f64,
+                    _ => 4.0 * ((c + j) % 2) as f64,
+                })
+                .collect()
+        })
         .collect();
-    let mix = Mixture::new(vec![1.0; 10], means, vec![DMatrix::identity(D, D); 10]).unwrap();
+    let mix = Mixture::new(vec![1.0; 10], means, vec![DMatrix::identity(d, d); 10]).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(2026);
-    (0..N).flat_map(|_| mix.sample(&mut rng).1).collect()
+    (0..n).flat_map(|_| mix.sample(&mut rng).1).collect()
 }
 
-fn bench_dpmm(c: &mut Criterion) {
-    let data = data();
-    let prior = NiwPrior::from_data(&data, D, None).unwrap();
-
-    // Gibbs: start sequentially, burn in, then time single sweeps of the chain.
-    let mut rng = ChaCha8Rng::seed_from_u64(1);
-    let mut gibbs = GibbsSampler::new(
-        prior.clone(),
-        &data,
-        None,
-        GibbsParams::default(),
-        &Init::Sequential,
-        &mut rng,
-    )
-    .unwrap();
-    for _ in 0..5 {
-        gibbs.sweep(&mut rng).unwrap();
+fn bench_predictive(c: &mut Criterion) {
+    let mut group = c.benchmark_group("niw predictive log density");
+    group
+        .measurement_time(Duration::from_secs(2))
+        .warm_up_time(Duration::from_millis(500));
+    for d in [2, 5, 20] {
+        let x = data(200, d);
+        let prior = NiwPrior::from_data(&x, d, None).unwrap();
+        let mut cache = ClusterCache::empty(&prior);
+        let (mut diff, mut work) = (vec![0.0; d], vec![0.0; d]);
+        for p in x.chunks(d).take(100) {
+            cache.add(p, 1.0, &mut diff, &mut work);
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let y: Vec<f64> = (0..d).map(|_| rng.random::<f64>()).collect();
+        group.bench_with_input(BenchmarkId::new("d", d), &d, |b, _| {
+            b.iter(|| black_box(cache.log_predictive(black_box(&y), &mut diff, &mut work)))
+        });
     }
-    c.bench_function("gibbs collapsed sweep + split-merge, n=10000 d=2", |b| {
-        b.iter(|| black_box(gibbs.sweep(&mut rng).unwrap()))
-    });
-
-    // VI: run to convergence, then time single iterations (same cost as early ones).
-    let params = ViParams::default();
-    let mut rng = ChaCha8Rng::seed_from_u64(1);
-    let mut vi = ViState::new(prior.clone(), &data, None, &params, &mut rng).unwrap();
-    for _ in 0..20 {
-        vi.step().unwrap();
-    }
-    c.bench_function("vi iteration T=20, n=10000 d=2", |b| {
-        b.iter(|| black_box(vi.step().unwrap()))
-    });
-
-    let mut group = c.benchmark_group("vi fit");
-    group.sample_size(10);
-    group.bench_function("fit_vi T=20 to convergence, n=10000 d=2", |b| {
-        b.iter(|| {
-            let mut rng = ChaCha8Rng::seed_from_u64(1);
-            black_box(fit_vi(prior.clone(), &data, None, &params, &mut rng).unwrap())
-        })
-    });
     group.finish();
 }
 
-criterion_group!(benches, bench_dpmm);
+fn bench_gibbs(c: &mut Criterion) {
+    let mut group = c.benchmark_group("gibbs sweep (collapsed, split-merge, K=10)");
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(3))
+        .warm_up_time(Duration::from_millis(500));
+    for d in [2, 8] {
+        for n in [1_000, 10_000, 100_000] {
+            let x = data(n, d);
+            let prior = NiwPrior::from_data(&x, d, None).unwrap();
+            let mut rng = ChaCha8Rng::seed_from_u64(1);
+            let mut gibbs = GibbsSampler::new(
+                prior,
+                &x,
+                None,
+                GibbsParams::default(),
+                &Init::Sequential,
+                &mut rng,
+            )
+            .unwrap();
+            // Burn in, then time single sweeps of the chain.
+            for _ in 0..5 {
+                gibbs.sweep(&mut rng).unwrap();
+            }
+            group.bench_function(BenchmarkId::new(format!("d={d}"), n), |b| {
+                b.iter(|| black_box(gibbs.sweep(&mut rng).unwrap()))
+            });
+        }
+    }
+    group.finish();
+}
+
+fn bench_vi(c: &mut Criterion) {
+    let mut group = c.benchmark_group("vi iteration (T=50)");
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(3))
+        .warm_up_time(Duration::from_millis(500));
+    for n in [10_000, 100_000] {
+        let x = data(n, 2);
+        let prior = NiwPrior::from_data(&x, 2, None).unwrap();
+        let params = ViParams {
+            truncation: 50,
+            ..ViParams::default()
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let mut vi = ViState::new(prior, &x, None, &params, &mut rng).unwrap();
+        for _ in 0..5 {
+            vi.step().unwrap();
+        }
+        group.bench_function(BenchmarkId::new("d=2", n), |b| {
+            b.iter(|| black_box(vi.step().unwrap()))
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_predictive, bench_gibbs, bench_vi);
 criterion_main!(benches);

@@ -1295,6 +1295,7 @@ pub fn fit_vi<R: Rng + ?Sized>(
 mod tests {
     use super::*;
     use crate::niw::WeightedStats;
+    use crate::special::log_sum_exp;
     use rand::SeedableRng;
     use rand::rngs::ChaCha8Rng;
 
