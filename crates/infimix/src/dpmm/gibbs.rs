@@ -188,6 +188,10 @@ pub(crate) const NONE: usize = usize::MAX;
 /// largest contribute nothing to a draw.
 pub(crate) const UNDERFLOW: f64 = 746.0;
 
+/// Sweeps of the collapsed sampler between rebuilds of the cluster caches from
+/// their points.
+const REFRESH_EVERY: usize = 10;
+
 impl GibbsSampler {
     /// A sampler for the points `data` (flat, n x d, point i at `data[i*d..(i+1)*d]`),
     /// optional weights (>= 0, finite, not all zero) and a starting partition.
@@ -542,7 +546,14 @@ impl GibbsSampler {
         if self.params.variant == Variant::Uncollapsed {
             self.sample_thetas(rng)?;
         }
-        self.refresh_caches()?;
+        // The collapsed sampler updates the caches only when a point moves, so
+        // rounding builds up slowly: a fresh factorisation every few sweeps is enough
+        // (it costs O(n d^2), a tenth of a sweep at d = 2).
+        if self.params.variant == Variant::Uncollapsed
+            || (self.sweeps_done + 1) % REFRESH_EVERY == 0
+        {
+            self.refresh_caches()?;
+        }
         let total: f64 = self
             .active_points
             .iter()
