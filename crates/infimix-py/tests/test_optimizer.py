@@ -98,7 +98,7 @@ def test_bad_arguments_are_value_errors_naming_what_to_change():
     assert opt.config["algorithm"]["epsilon"] == 0.25
 
 
-@pytest.mark.parametrize("algo", ["dp-reps", "reps", "hireps:4", "ladips:4"])
+@pytest.mark.parametrize("algo", ["dp-reps", "dp-reps-thesis", "reps", "hireps:4", "ladips:4"])
 def test_pickled_optimizer_continues_exactly(algo):
     opt = Optimizer([(-6, 6), (-6, 6)], algo=algo, seed=5, budget=4_000)
     for _ in range(3):

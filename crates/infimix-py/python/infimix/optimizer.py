@@ -91,8 +91,7 @@ class Optimizer:
         error naming it).
 
     Pickling an optimizer saves its complete state: the unpickled one asks the
-    same batches as the original would have (every algorithm except
-    ``dp-reps-thesis``, whose refitted mixture is restored up to the last bits).
+    same batches as the original would have.
     """
 
     def __init__(
