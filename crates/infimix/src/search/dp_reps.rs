@@ -22,9 +22,12 @@
 //!    least `min_particles` particles each, the sub-policy splits into one child per
 //!    cluster (the weighted maximum-likelihood Gaussian of its members, thesis
 //!    3.1.3); otherwise it is updated by the weighted Gaussian fit of all its samples.
-//!    An exploration batch is fitted the same way (whitened by the box) and each of
-//!    its clusters becomes a new sub-policy unless an already found solution or a
-//!    live sub-policy lies within four standard deviations of its mean.
+//!    An exploration batch is fitted the same way (whitened by the box); the best
+//!    `explore_anchors` samples of each cluster are candidate sub-policies, and a
+//!    candidate becomes one only when hill-valley probes separate it from the
+//!    nearest found solutions and from the better anchors of its cluster
+//!    (hill-valley clustering, Maree et al. 2018), so that one exploration starts
+//!    one sub-policy per basin it sampled.
 //! 4. **Merge and retire.** Two sub-policies whose means lie within one standard
 //!    deviation of each other (both ways) are the same mode: the worse is dropped.
 //!    A sub-policy whose standard deviations all fall below `std_tolerance` times
@@ -40,7 +43,7 @@ use crate::dpmm::concentration::Concentration;
 use crate::dpmm::gibbs::{Estimate, GibbsParams, Init, fit_gibbs};
 use crate::dpmm::split_merge::SplitMergeParams;
 use crate::error::{Error, Result, check_finite};
-use crate::linalg::{euclidean as dist, forward_solve_sq_norm};
+use crate::linalg::{Cholesky, euclidean as dist, forward_solve_sq_norm};
 use crate::niw::NiwPrior;
 use crate::problems::Bounds;
 use crate::search::ask_tell::{
@@ -65,7 +68,9 @@ pub struct DpRepsParams {
     /// KL bound of the exploration batch's REPS weights. Default 1.5: the
     /// particles keep about a quarter of the uniform samples, the best ones.
     pub explore_epsilon: f64,
-    /// Samples each live sub-policy draws per iteration. Default `max(20, 8 + 6 d)`.
+    /// Samples each live sub-policy draws per iteration. Default `max(20, 2 d (d + 3))`
+    /// (reps's population: with `8 + 6 d`, sub-policies in 10 to 20 dimensions
+    /// collapsed before reaching their optimum; docs/robot-skills.md).
     pub samples_per_component: Option<usize>,
     /// Size of an exploration batch. Default `max(200, 100 d)`.
     pub explore_samples: Option<usize>,
@@ -106,6 +111,12 @@ pub struct DpRepsParams {
     /// Hill-valley tests of a candidate against its nearest found solutions.
     /// Default 3 (three probes each).
     pub hill_valley_references: usize,
+    /// Candidate anchors per exploration cluster: its best samples, each tested
+    /// against the found solutions and against the cluster's better anchors.
+    /// 1 keeps one candidate per cluster (centred on its mean). Default 8 (on
+    /// CEC 2013 problems 7 to 9 it raised the peak ratio from 0.71, 0.08, 0.33
+    /// to 0.99, 0.38, 0.52 in two runs each).
+    pub explore_anchors: usize,
     /// An exploration batch that finds nothing new doubles the next, at most
     /// this many times. Default 5.
     pub explore_doublings: usize,
@@ -138,6 +149,7 @@ impl Default for DpRepsParams {
             max_resamples: 20,
             taboo_fraction: 0.0,
             hill_valley_references: 3,
+            explore_anchors: 8,
             explore_doublings: 5,
             stop_after_empty_explorations: 3,
             seed: 0,
@@ -200,7 +212,8 @@ impl DpRepsParams {
 
     /// Samples per live sub-policy.
     pub fn lambda(&self, d: usize) -> usize {
-        self.samples_per_component.unwrap_or((8 + 6 * d).max(20))
+        self.samples_per_component
+            .unwrap_or((2 * d * (d + 3)).max(20))
     }
     /// Size of an exploration batch.
     pub fn explore_size(&self, d: usize) -> usize {
@@ -554,36 +567,91 @@ impl DpReps {
             .map(|s| (s.x.as_slice(), s.reward))
             .chain(live.iter().map(|c| (c.best_x.as_slice(), c.best_reward)))
             .collect();
+        let probes = |a: &[f64], b: &[f64]| -> Vec<Vec<f64>> {
+            HILL_VALLEY_FRACTIONS
+                .iter()
+                .map(|t| a.iter().zip(b).map(|(u, v)| u + t * (v - u)).collect())
+                .collect()
+        };
         let mut out = Vec::new();
         for m in &clusters {
-            let comp = self.child(points, rewards, &sol.weights, m, None)?;
-            let mut near: Vec<(f64, usize)> = refs
-                .iter()
-                .enumerate()
-                .map(|(i, (x, _))| (dist(x, &comp.best_x), i))
-                .collect();
-            near.sort_by(|a, b| a.0.total_cmp(&b.0));
-            let tests = near
-                .iter()
-                .take(self.params.hill_valley_references)
-                .map(|&(_, i)| {
-                    let (x, r) = refs[i];
-                    let probes = HILL_VALLEY_FRACTIONS
+            let base = self.child(points, rewards, &sol.weights, m, None)?;
+            // Anchors: the cluster's best samples (the first is `base.best_x`).
+            let mut anchors = m.clone();
+            anchors.sort_by(|&a, &b| rewards[b].total_cmp(&rewards[a]));
+            anchors.truncate(self.params.explore_anchors.max(1));
+            for (a, &i) in anchors.iter().enumerate() {
+                let x = &points[i];
+                let mut near: Vec<(f64, usize)> = refs
+                    .iter()
+                    .enumerate()
+                    .map(|(k, (y, _))| (dist(y, x), k))
+                    .collect();
+                near.sort_by(|p, q| p.0.total_cmp(&q.0));
+                let mut tests: Vec<(f64, Vec<Vec<f64>>)> = near
+                    .iter()
+                    .take(self.params.hill_valley_references)
+                    .map(|&(_, k)| (refs[k].1, probes(x, refs[k].0)))
+                    .collect();
+                // Every better anchor of the cluster is a reference too, so that
+                // one exploration proposes one candidate per basin it sampled
+                // (hill-valley clustering, Maree et al. 2018).
+                tests.extend(
+                    anchors[..a]
                         .iter()
-                        .map(|t| {
-                            comp.best_x
-                                .iter()
-                                .zip(x)
-                                .map(|(a, b)| a + t * (b - a))
-                                .collect()
-                        })
-                        .collect();
-                    (r, probes)
-                })
-                .collect();
-            out.push(Candidate { comp, tests });
+                        .map(|&j| (rewards[j], probes(x, &points[j]))),
+                );
+                let comp = if anchors.len() == 1 {
+                    base.clone()
+                } else {
+                    let others = refs.iter().map(|(y, _)| *y).chain(
+                        anchors
+                            .iter()
+                            .filter(|&&j| j != i)
+                            .map(|&j| points[j].as_slice()),
+                    );
+                    self.anchored(&base, x, rewards[i], others)?
+                };
+                out.push(Candidate { comp, tests });
+            }
         }
         Ok(out)
+    }
+
+    /// A candidate sub-policy centred on an anchor sample `x`: the cluster's
+    /// covariance scaled by `s^2`, `s = min(1, m / (3 sqrt(d)))`, where `m` is the
+    /// Mahalanobis distance (under that covariance) from `x` to the nearest other
+    /// anchor or reference, so that the sub-policy starts inside its own basin
+    /// (`s` at least 1e-3: an anchor on top of another is a duplicate, which the
+    /// hill-valley test rejects).
+    fn anchored<'a>(
+        &self,
+        base: &Component,
+        x: &[f64],
+        reward: f64,
+        others: impl Iterator<Item = &'a [f64]>,
+    ) -> Result<Component> {
+        let at_x = GaussianSearch::new(
+            x.to_vec(),
+            base.dist.cov().to_vec(),
+            self.bounds.clone(),
+            self.params.max_resamples,
+        )?;
+        let m = others
+            .map(|y| mahalanobis2(&at_x, y).sqrt())
+            .fold(f64::INFINITY, f64::min);
+        let s = (m / (3.0 * (x.len() as f64).sqrt())).clamp(1e-3, 1.0);
+        // Scale the factor, not the covariance: refactorising a nearly singular
+        // covariance after scaling can lose its last pivot to rounding.
+        let cov: Vec<f64> = base.dist.cov().iter().map(|v| v * s * s).collect();
+        let factor: Vec<f64> = base.dist.chol().as_slice().iter().map(|v| v * s).collect();
+        let mut comp = base.clone();
+        comp.dist = at_x;
+        comp.dist
+            .set(x.to_vec(), cov, Cholesky::from_factor(factor, x.len())?)?;
+        comp.best_x = x.to_vec();
+        comp.best_reward = reward;
+        Ok(comp)
     }
 
     /// The hill-valley test (Maree et al. 2018, "Real-valued evolutionary

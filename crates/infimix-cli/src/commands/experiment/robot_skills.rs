@@ -33,9 +33,9 @@ arm-reach:5 (a continuum of solutions). Writes summary.md, runs.json, runs.csv, 
 and one figure per task (seed 0) to --out; every finished run is saved to \
 OUT/checkpoint.json, and --resume continues a killed experiment to the results of an \
 uninterrupted one.\n\n\
-Algorithms: any of `infimix solve`'s, plus dp-reps-hd: dp-reps with samples_per_component = \
-max(20, 2 d (d + 3)), stop_after_empty_explorations = 8 and explore_doublings = 1 (see \
-docs/robot-skills.md)."
+Algorithms: any of `infimix solve`'s, plus dp-reps-hd: dp-reps with \
+stop_after_empty_explorations = 8 and explore_doublings = 1, more patient explorations for \
+10 to 20 dimensions (see docs/robot-skills.md)."
 )]
 pub struct Args {
     /// Seeds (runs) per task and algorithm.
@@ -222,14 +222,12 @@ fn dist(a: &[f64], b: &[f64]) -> f64 {
 /// dimensions, with the task's report tolerance.
 fn dp_reps(task: &Task, seed: u64, hd: bool) -> Result<Box<dyn AskTell>> {
     let p = task.problem();
-    let d = p.dim();
     let mut params = DpRepsParams {
         seed,
         report_tolerance: task.report_tolerance(),
         ..Default::default()
     };
     if hd {
-        params.samples_per_component = Some((2 * d * (d + 3)).max(20));
         params.stop_after_empty_explorations = 8;
         params.explore_doublings = 1;
     }
