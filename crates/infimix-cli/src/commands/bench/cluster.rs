@@ -62,6 +62,9 @@ pub struct Args {
     /// another library can be timed on exactly the same points.
     #[arg(long, value_name = "FILE")]
     pub save_data: Option<std::path::PathBuf>,
+    /// Split-merge proposals per sweep (Gibbs; default: the sampler's default).
+    #[arg(long, value_name = "P")]
+    pub proposals: Option<usize>,
     /// Worker threads for VI (default: all cores); the result does not depend on
     /// it. Gibbs sampling is sequential.
     #[arg(long)]
