@@ -317,7 +317,11 @@ def write_page(args, cache, results):
              f"Machine: {m['cpu']}, {m['cores']} cores (shared with other work: "
              "the load average is given with each table). Python "
              f"{m['python']}. Date: {results['meta']['date']}.", ""]
-    lines += [open(os.path.join(HERE, "criterion.md")).read().rstrip(), ""]
+    for static in ("notes.md", "criterion.md"):
+        path = os.path.join(HERE, static)
+        if os.path.exists(path):
+            with open(path) as fh:
+                lines += [fh.read().rstrip(), ""]
     if "cluster" in results:
         rows = results["cluster"]
         lines += ["## Clustering: infimix against scikit-learn", "",
