@@ -426,6 +426,13 @@ impl WeightedStats {
         }
     }
 
+    /// Empties the statistics (no points), keeping the buffers.
+    pub fn clear(&mut self) {
+        self.w = 0.0;
+        self.mean.iter_mut().for_each(|v| *v = 0.0);
+        self.scatter.iter_mut().for_each(|v| *v = 0.0);
+    }
+
     /// Statistics of the points `data` (flat, n x d) with optional weights.
     pub fn from_points(data: &[f64], d: usize, weights: Option<&[f64]>) -> Self {
         let mut s = Self::new(d);
@@ -623,13 +630,30 @@ impl ClusterCache {
         stats: &WeightedStats,
         count: usize,
     ) -> Result<()> {
-        let post = prior.posterior(stats);
-        self.weight = stats.weight();
+        // Murphy 2012, 4.210-4.213, written into the existing buffers (no allocation).
+        let d = self.d;
+        let w = stats.weight();
+        let (kappa_0, mu_0) = (prior.kappa_0(), prior.mu_0());
+        self.weight = w;
         self.count = count;
-        self.kappa_n = post.kappa_n;
-        self.nu_n = post.nu_n;
-        self.mu_n = post.mu_n;
-        self.psi_n = post.psi_n;
+        self.kappa_n = kappa_0 + w;
+        self.nu_n = prior.nu_0() + w;
+        let c = if w > 0.0 {
+            kappa_0 * w / self.kappa_n
+        } else {
+            0.0
+        };
+        let (mean, scatter) = (stats.mean(), stats.scatter());
+        for j in 0..d {
+            self.mu_n[j] = (kappa_0 * mu_0[j] + w * mean[j]) / self.kappa_n;
+        }
+        self.psi_n.copy_from_slice(prior.psi_0());
+        for i in 0..d {
+            for j in 0..d {
+                self.psi_n[i * d + j] +=
+                    scatter[i * d + j] + c * (mean[i] - mu_0[i]) * (mean[j] - mu_0[j]);
+            }
+        }
         self.recompute_gammas();
         self.refactorise()?;
         Ok(())

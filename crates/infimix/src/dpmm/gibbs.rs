@@ -180,6 +180,8 @@ pub struct GibbsSampler {
     pub(crate) work: Vec<f64>,
     /// Scratch of length d^2 (split-merge's union posterior).
     pub(crate) psi_work: Vec<f64>,
+    /// Split-merge scratch, kept between proposals (allocated on first use).
+    pub(crate) restricted: Option<Box<split_merge::Restricted>>,
 }
 
 pub(crate) const NONE: usize = usize::MAX;
@@ -238,6 +240,7 @@ impl GibbsSampler {
             diff,
             work,
             psi_work: vec![0.0; d * d],
+            restricted: None,
         };
         s.initialise(init, rng)?;
         Ok(s)

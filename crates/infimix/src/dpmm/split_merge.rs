@@ -102,12 +102,32 @@ pub(crate) fn propose_moves<R: Rng + ?Sized>(s: &mut GibbsSampler, rng: &mut R) 
     stats
 }
 
-/// Scratch for one proposal: the two restricted clusters and their members.
-struct Restricted {
+/// Scratch for one proposal: the two restricted clusters, their members and their
+/// statistics. Kept by the sampler between proposals, so that a sweep allocates
+/// nothing once the buffers have grown.
+#[derive(Debug, Clone)]
+pub(crate) struct Restricted {
     a: ClusterCache,
     b: ClusterCache,
     members: Vec<usize>,
     in_a: Vec<bool>,
+    original: Vec<bool>,
+    stats_a: WeightedStats,
+    stats_b: WeightedStats,
+}
+
+impl Restricted {
+    pub(crate) fn new(prior: &crate::niw::NiwPrior) -> Self {
+        Restricted {
+            a: ClusterCache::empty(prior),
+            b: ClusterCache::empty(prior),
+            members: Vec::new(),
+            in_a: Vec::new(),
+            original: Vec::new(),
+            stats_a: WeightedStats::new(prior.dim()),
+            stats_b: WeightedStats::new(prior.dim()),
+        }
+    }
 }
 
 fn ln_crp_join(c: &ClusterCache, w: f64) -> f64 {
@@ -209,36 +229,28 @@ fn restricted_scan<R: Rng + ?Sized>(
 /// and the merge that undoes it build the same launch state, and only the final
 /// restricted scan's probability q enters the acceptance ratio. A launch near a
 /// sensible split needs fewer intermediate scans to propose one.
-fn launch(s: &mut GibbsSampler, i: usize, j: usize, members: Vec<usize>) -> Restricted {
+fn launch(s: &mut GibbsSampler, i: usize, j: usize, r: &mut Restricted) {
     let d = s.d;
     let (xi, xj) = (&s.data[i * d..(i + 1) * d], &s.data[j * d..(j + 1) * d]);
-    let mut stats_a = WeightedStats::new(d);
-    let mut stats_b = WeightedStats::new(d);
-    stats_a.observe(xi, s.weights[i]);
-    stats_b.observe(xj, s.weights[j]);
-    let in_a: Vec<bool> = members
-        .iter()
-        .map(|&k| {
-            let x = &s.data[k * d..(k + 1) * d];
-            let to_a = sq_dist(x, xi) <= sq_dist(x, xj);
-            if to_a {
-                stats_a.observe(x, s.weights[k]);
-            } else {
-                stats_b.observe(x, s.weights[k]);
-            }
-            to_a
-        })
-        .collect();
-    let n_a = 1 + in_a.iter().filter(|&&a| a).count();
-    let n_b = 1 + members.len() + 1 - n_a;
-    let mut r = Restricted {
-        a: ClusterCache::empty(&s.prior),
-        b: ClusterCache::empty(&s.prior),
-        in_a,
-        members,
-    };
-    let ok = r.a.set_from_stats(&s.prior, &stats_a, n_a).is_ok()
-        && r.b.set_from_stats(&s.prior, &stats_b, n_b).is_ok();
+    r.stats_a.clear();
+    r.stats_b.clear();
+    r.stats_a.observe(xi, s.weights[i]);
+    r.stats_b.observe(xj, s.weights[j]);
+    r.in_a.clear();
+    for &k in &r.members {
+        let x = &s.data[k * d..(k + 1) * d];
+        let to_a = sq_dist(x, xi) <= sq_dist(x, xj);
+        if to_a {
+            r.stats_a.observe(x, s.weights[k]);
+        } else {
+            r.stats_b.observe(x, s.weights[k]);
+        }
+        r.in_a.push(to_a);
+    }
+    let n_a = 1 + r.in_a.iter().filter(|&&a| a).count();
+    let n_b = r.members.len() + 2 - n_a;
+    let ok = r.a.set_from_stats(&s.prior, &r.stats_a, n_a).is_ok()
+        && r.b.set_from_stats(&s.prior, &r.stats_b, n_b).is_ok();
     if !ok {
         // Rounding made a scatter matrix indefinite: build the caches point by point.
         r.a.reset(&s.prior);
@@ -254,7 +266,6 @@ fn launch(s: &mut GibbsSampler, i: usize, j: usize, members: Vec<usize>) -> Rest
             }
         }
     }
-    r
 }
 
 #[inline]
@@ -303,15 +314,20 @@ fn propose_one<R: Rng + ?Sized>(s: &mut GibbsSampler, rng: &mut R, stats: &mut S
         }
         Some((ln_u, bound))
     };
-    let members: Vec<usize> = s
-        .active_points
-        .iter()
-        .copied()
-        .filter(|&k| k != i && k != j && (s.labels[k] == ci || s.labels[k] == cj))
-        .collect();
+    let mut r = s
+        .restricted
+        .take()
+        .unwrap_or_else(|| Box::new(Restricted::new(&s.prior)));
+    r.members.clear();
+    r.members.extend(
+        s.active_points
+            .iter()
+            .copied()
+            .filter(|&k| k != i && k != j && (s.labels[k] == ci || s.labels[k] == cj)),
+    );
     // Launch state: i in A, j in B, each other member with the nearer of x_i and
     // x_j, then intermediate scans.
-    let mut r = launch(s, i, j, members);
+    launch(s, i, j, &mut r);
     for _ in 0..s.params.split_merge.intermediate_scans {
         restricted_scan(s, &mut r, None, false, rng);
     }
@@ -335,32 +351,36 @@ fn propose_one<R: Rng + ?Sized>(s: &mut GibbsSampler, rng: &mut R, stats: &mut S
                         s.labels[k] = new;
                     }
                 }
-                s.slots[new] = r.a;
-                s.slots[ci] = r.b;
+                // Swap, not move: the scratch keeps buffers of the right size.
+                std::mem::swap(&mut s.slots[new], &mut r.a);
+                std::mem::swap(&mut s.slots[ci], &mut r.b);
             }
         }
         Some((ln_u, bound)) => {
             stats.merges_proposed += 1;
-            let original: Vec<bool> = r.members.iter().map(|&k| s.labels[k] == ci).collect();
+            let mut original = std::mem::take(&mut r.original);
+            original.clear();
+            original.extend(r.members.iter().map(|&k| s.labels[k] == ci));
             let log_q = restricted_scan(s, &mut r, Some(&original), true, rng);
-            let mut merged = s.slots[ci].clone();
-            for &k in r
-                .members
-                .iter()
-                .filter(|&&k| s.labels[k] == cj)
-                .chain(std::iter::once(&j))
-            {
-                merged.add(
-                    &s.data[k * d..(k + 1) * d],
-                    s.weights[k],
-                    &mut s.diff,
-                    &mut s.work,
-                );
-            }
+            r.original = original;
             let (a, b) = (&s.slots[ci], &s.slots[cj]);
-            // The bound from the posteriors when it exists (the same number as from
-            // the merged points, up to rounding), so that both tests use one value.
+            // The bound from the posteriors when it exists; otherwise (rounding made
+            // the union's scale matrix indefinite) from the merged points.
             let bound = bound.unwrap_or_else(|| {
+                let mut merged = a.clone();
+                for &k in r
+                    .members
+                    .iter()
+                    .filter(|&&k| s.labels[k] == cj)
+                    .chain(std::iter::once(&j))
+                {
+                    merged.add(
+                        &s.data[k * d..(k + 1) * d],
+                        s.weights[k],
+                        &mut s.diff,
+                        &mut s.work,
+                    );
+                }
                 -ln_alpha + ln_gamma(merged.weight) - ln_gamma(a.weight) - ln_gamma(b.weight)
                     + merged.log_marginal(&s.prior)
                     - a.log_marginal(&s.prior)
@@ -368,17 +388,31 @@ fn propose_one<R: Rng + ?Sized>(s: &mut GibbsSampler, rng: &mut R, stats: &mut S
             });
             if ln_u < bound + log_q {
                 stats.merges_accepted += 1;
+                // Cluster cj's points join ci's cache, then change label.
+                for &k in r
+                    .members
+                    .iter()
+                    .filter(|&&k| s.labels[k] == cj)
+                    .chain(std::iter::once(&j))
+                {
+                    s.slots[ci].add(
+                        &s.data[k * d..(k + 1) * d],
+                        s.weights[k],
+                        &mut s.diff,
+                        &mut s.work,
+                    );
+                }
                 s.labels[j] = ci;
                 for &k in &r.members {
                     if s.labels[k] == cj {
                         s.labels[k] = ci;
                     }
                 }
-                s.slots[ci] = merged;
                 s.close_slot(cj);
             }
         }
     }
+    s.restricted = Some(r);
 }
 
 fn accept<R: Rng + ?Sized>(log_ratio: f64, rng: &mut R) -> bool {
