@@ -553,7 +553,7 @@ impl GibbsSampler {
         // rounding builds up slowly: a fresh factorisation every few sweeps is enough
         // (it costs O(n d^2), a tenth of a sweep at d = 2).
         if self.params.variant == Variant::Uncollapsed
-            || (self.sweeps_done + 1) % REFRESH_EVERY == 0
+            || (self.sweeps_done + 1).is_multiple_of(REFRESH_EVERY)
         {
             self.refresh_caches()?;
         }
