@@ -168,3 +168,39 @@ fn bad_lengths_give_nan_or_errors() {
     let arm = ArmReach::new(5).unwrap();
     assert!(arm.evaluate(&[0.0; 2]).is_nan());
 }
+
+#[test]
+fn solution_classes_by_name_through_the_problem_trait() {
+    // The classes of the known optima, as a user of `by_name` sees them.
+    let arm = by_name("arm-reach", None).unwrap();
+    let mut names: Vec<String> = arm
+        .known_optima()
+        .unwrap()
+        .iter()
+        .map(|q| arm.solution_class(q).unwrap())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["elbow down", "elbow up"]);
+    let arm5 = by_name("arm-reach:5", None).unwrap();
+    assert_eq!(
+        arm5.solution_class(&[0.1, -0.2, 0.3, -0.4, 0.5]).unwrap(),
+        "bends 0101"
+    );
+    let via2 = by_name("via-obstacle:2", None).unwrap();
+    let mut names: Vec<String> = via2
+        .known_optima()
+        .unwrap()
+        .iter()
+        .map(|x| via2.solution_class(x).unwrap())
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        ["left-left", "left-right", "right-left", "right-right"]
+    );
+    // A wrong length has no class; a problem without classes has none.
+    assert_eq!(via2.solution_class(&[0.0; 3]), None);
+    assert_eq!(arm.solution_class(&[0.0; 3]), None);
+    let h = by_name("himmelblau", None).unwrap();
+    assert_eq!(h.solution_class(&[3.0, 2.0]), None);
+}

@@ -234,6 +234,22 @@ impl Problem for ArmReach {
     fn known_optima(&self) -> Option<Vec<Vec<f64>>> {
         self.optima.as_ref().map(|o| o.to_vec())
     }
+    /// "elbow up" or "elbow down" for two links; otherwise the bend pattern
+    /// ([`ArmReach::bend_pattern`]) as bits, joint N first, e.g. "bends 0101".
+    fn solution_class(&self, q: &[f64]) -> Option<String> {
+        if q.len() != self.links.len() {
+            return None;
+        }
+        Some(match self.elbow(q) {
+            Some(Elbow::Up) => "elbow up".to_string(),
+            Some(Elbow::Down) => "elbow down".to_string(),
+            None => format!(
+                "bends {:0w$b}",
+                self.bend_pattern(q),
+                w = self.links.len().saturating_sub(1).max(1)
+            ),
+        })
+    }
     fn best_value(&self) -> Option<f64> {
         self.optima.as_ref().map(|o| {
             o.iter()

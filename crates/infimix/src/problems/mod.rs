@@ -103,6 +103,12 @@ pub trait Problem: Send + Sync {
     fn best_value(&self) -> Option<f64> {
         None
     }
+    /// The name of the solution class `x` falls in, for problems whose good
+    /// solutions come in classes (the elbow of `arm-reach`, the sides of the
+    /// obstacles of `via-obstacle`); `None` otherwise or for a wrong length.
+    fn solution_class(&self, _x: &[f64]) -> Option<String> {
+        None
+    }
 }
 
 pub mod arm;

@@ -574,6 +574,11 @@ impl Problem for ViaObstacle {
     fn known_optima(&self) -> Option<Vec<Vec<f64>>> {
         Some(self.class_optima().iter().map(|o| o.x.clone()).collect())
     }
+    /// The sides of the obstacles ([`ViaObstacle::class_of`],
+    /// [`ViaObstacle::class_name`]), e.g. "left-right".
+    fn solution_class(&self, x: &[f64]) -> Option<String> {
+        self.class_of(x).ok().map(|c| self.class_name(c))
+    }
     fn best_value(&self) -> Option<f64> {
         self.class_optima()
             .iter()
