@@ -590,6 +590,104 @@ impl AskTellRun {
     }
 }
 
+/// A built-in problem by name (`himmelblau`, `cec2013:P`, `arm-reach`,
+/// `arm-reach:N`, `via-obstacle`, `via-obstacle:2`, ...; the names of
+/// `infimix solve --problem`), maximised, as the library defines it.
+#[pyclass(module = "infimix._core", frozen)]
+struct BuiltinProblem {
+    inner: Box<dyn infimix::problems::Problem>,
+}
+
+#[pymethods]
+impl BuiltinProblem {
+    /// The problem called `name`; `cec_data` is the directory of the CEC 2013
+    /// data files (problems 11 to 20; default: the environment variable
+    /// INFIMIX_CEC2013_DATA).
+    #[new]
+    #[pyo3(signature = (name, cec_data=None))]
+    fn new(py: Python<'_>, name: String, cec_data: Option<std::path::PathBuf>) -> PyResult<Self> {
+        let inner = guarded(py, || {
+            infimix::problems::registry::by_name(&name, cec_data.as_deref())
+        })?;
+        Ok(BuiltinProblem { inner })
+    }
+
+    #[getter]
+    fn name(&self) -> String {
+        self.inner.name()
+    }
+
+    #[getter]
+    fn dim(&self) -> usize {
+        self.inner.dim()
+    }
+
+    /// The search box as (lower, upper).
+    #[getter]
+    fn bounds<'py>(&self, py: Python<'py>) -> (Vector<'py>, Vector<'py>) {
+        let b = self.inner.bounds();
+        (
+            Array1::from(b.lower.clone()).into_pyarray(py),
+            Array1::from(b.upper.clone()).into_pyarray(py),
+        )
+    }
+
+    /// The reward (maximised) of every row of `x`, an (n, dim) array.
+    fn evaluate<'py>(
+        &self,
+        py: Python<'py>,
+        x: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<Vector<'py>> {
+        let (data, n, d) = rows("X", &x)?;
+        if d != self.inner.dim() {
+            return Err(PyValueError::new_err(format!(
+                "X has {d} columns but {} has dimension {}",
+                self.inner.name(),
+                self.inner.dim()
+            )));
+        }
+        let inner = &self.inner;
+        let out = guarded(py, || {
+            Ok((0..n)
+                .map(|i| inner.evaluate(&data[i * d..(i + 1) * d]))
+                .collect::<Vec<f64>>())
+        })?;
+        Ok(Array1::from(out).into_pyarray(py))
+    }
+
+    /// The known global optima (or best point of each solution class) as an
+    /// (m, dim) array, or None.
+    fn known_optima<'py>(&self, py: Python<'py>) -> PyResult<Option<Matrix<'py>>> {
+        match self.inner.known_optima() {
+            None => Ok(None),
+            Some(o) => {
+                let m = o.len();
+                let d = self.inner.dim();
+                to_array2(py, o.concat(), m, d).map(Some)
+            }
+        }
+    }
+
+    /// The best reachable reward, or None when unknown.
+    fn best_value(&self) -> Option<f64> {
+        self.inner.best_value()
+    }
+
+    /// The name of the solution class of `x` ("elbow up", "left-right", ...),
+    /// or None for problems without classes.
+    fn solution_class(&self, x: Vec<f64>) -> PyResult<Option<String>> {
+        if x.len() != self.inner.dim() {
+            return Err(PyValueError::new_err(format!(
+                "x has {} values but {} has dimension {}",
+                x.len(),
+                self.inner.name(),
+                self.inner.dim()
+            )));
+        }
+        Ok(self.inner.solution_class(&x))
+    }
+}
+
 /// Checks a search box for the Python side: the library's own rule.
 #[pyfunction]
 fn check_bounds(py: Python<'_>, lower: Vec<f64>, upper: Vec<f64>) -> PyResult<()> {
@@ -611,6 +709,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(check_bounds, m)?)?;
     m.add_function(wrap_pyfunction!(algorithms, m)?)?;
     m.add_class::<AskTellRun>()?;
+    m.add_class::<BuiltinProblem>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }
