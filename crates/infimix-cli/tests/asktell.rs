@@ -1,21 +1,13 @@
 //! End-to-end tests of ask/tell through state files, run files, checkpoints
 //! and resume, and the worked examples.
 
-use assert_cmd::Command;
 use infimix::problems::Problem;
 use infimix::problems::himmelblau::Himmelblau;
 use std::fs;
 use std::path::{Path, PathBuf};
 
-fn bin() -> PathBuf {
-    assert_cmd::cargo::cargo_bin("infimix")
-}
-
-fn infimix() -> Command {
-    let mut c = Command::new(bin());
-    c.arg("--quiet");
-    c
-}
+mod common;
+use common::{bin, infimix};
 
 fn path_str(p: &Path) -> &str {
     p.to_str().unwrap()
@@ -402,35 +394,15 @@ fn run_files_configure_solve_and_init() {
 /// Runs `solve` with a checkpoint, slowed down, and kills it with SIGKILL once
 /// the checkpoint holds at least `iterations` iterations.
 fn solve_and_kill(args: &[&str], checkpoint: &Path, iterations: u64) {
-    let mut child = std::process::Command::new(bin())
-        .arg("--quiet")
-        .args(args)
-        .arg("--checkpoint")
-        .arg(checkpoint)
-        .arg("--resume")
-        .env("INFIMIX_TEST_CHECKPOINT_DELAY_MS", "40")
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
-    let start = std::time::Instant::now();
-    loop {
-        if checkpoint.exists() {
-            let st = status_json(checkpoint);
-            if st["iteration"].as_u64().unwrap() >= iterations {
-                break;
-            }
-        }
-        assert!(
-            child.try_wait().unwrap().is_none(),
-            "the run ended before it could be killed"
-        );
-        assert!(start.elapsed().as_secs() < 120, "no progress");
-        std::thread::sleep(std::time::Duration::from_millis(5));
-    }
-    child.kill().unwrap(); // SIGKILL
-    let status = child.wait().unwrap();
-    assert!(!status.success());
+    let mut all: Vec<&std::ffi::OsStr> = args.iter().map(std::ffi::OsStr::new).collect();
+    all.extend([
+        std::ffi::OsStr::new("--checkpoint"),
+        checkpoint.as_os_str(),
+        std::ffi::OsStr::new("--resume"),
+    ]);
+    common::run_and_kill(&all, 40, 120, || {
+        checkpoint.exists() && status_json(checkpoint)["iteration"].as_u64().unwrap() >= iterations
+    });
 }
 
 #[test]

@@ -7,21 +7,13 @@
 //!
 //! Tiny repeat counts and budgets keep these quick in debug builds.
 
-use assert_cmd::Command;
 use infimix::problems::Problem;
 use infimix::problems::himmelblau::Himmelblau;
 use std::fs;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-fn bin() -> PathBuf {
-    assert_cmd::cargo::cargo_bin("infimix")
-}
-
-fn infimix() -> Command {
-    let mut c = Command::new(bin());
-    c.arg("--quiet");
-    c
-}
+mod common;
+use common::infimix;
 
 /// Runs `infimix experiment <args> --out <out>` (with `--resume` if asked).
 fn experiment(args: &[&str], out: &Path, resume: bool) {
@@ -181,32 +173,14 @@ fn clustering_resumed_writes_identical_files() {
 /// kills it with SIGKILL once `runs` runs are saved.
 fn experiment_and_kill(args: &[&str], out: &Path, runs: usize) {
     let ck = out.join("checkpoint.json");
-    let mut child = std::process::Command::new(bin())
-        .arg("--quiet")
-        .arg("experiment")
-        .args(args)
-        .arg("--out")
-        .arg(out)
-        .arg("--resume")
-        .env("INFIMIX_TEST_CHECKPOINT_DELAY_MS", "500")
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
-    let start = std::time::Instant::now();
-    loop {
-        if ck.exists() && saved_runs(&ck) >= runs {
-            break;
-        }
-        assert!(
-            child.try_wait().unwrap().is_none(),
-            "the experiment ended before it could be killed"
-        );
-        assert!(start.elapsed().as_secs() < 300, "no progress");
-        std::thread::sleep(std::time::Duration::from_millis(5));
-    }
-    child.kill().unwrap(); // SIGKILL
-    assert!(!child.wait().unwrap().success());
+    let mut all: Vec<&std::ffi::OsStr> = vec![std::ffi::OsStr::new("experiment")];
+    all.extend(args.iter().map(std::ffi::OsStr::new));
+    all.extend([
+        std::ffi::OsStr::new("--out"),
+        out.as_os_str(),
+        std::ffi::OsStr::new("--resume"),
+    ]);
+    common::run_and_kill(&all, 500, 300, || ck.exists() && saved_runs(&ck) >= runs);
 }
 
 #[test]
