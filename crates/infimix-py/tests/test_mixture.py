@@ -178,10 +178,15 @@ def test_fits_release_the_gil():
 
     t0 = time.perf_counter()
     rate = spin(lambda: time.perf_counter() - t0 > 0.1) / 0.1  # turns per second
-    X, _ = blobs(n_per=1000)
+    # A fit long enough (about a second of sweeps) that the spinning thread's
+    # count tells released from held, whatever the machine's speed and load.
+    X, _ = blobs(n_per=2000)
     done = threading.Event()
     fit = threading.Thread(
-        target=lambda: (DirichletProcessGaussianMixture(random_state=0).fit(X), done.set())
+        target=lambda: (
+            DirichletProcessGaussianMixture(random_state=0, max_iter=500).fit(X),
+            done.set(),
+        )
     )
     t0 = time.perf_counter()
     fit.start()
