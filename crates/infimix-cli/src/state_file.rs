@@ -1042,6 +1042,8 @@ mod tests {
             ("dp-reps", 3_000),
             ("hireps:4", 2_000),
             ("ladips:4", 2_000),
+            // Its fitted mixture keeps its Cholesky factors in the state.
+            ("dp-reps-thesis", 1_600),
         ] {
             let opts = RunOptions {
                 max_evaluations: Some(budget),
@@ -1074,39 +1076,6 @@ mod tests {
             }
             assert_eq!(s.session.result(&p.name()), expected, "{name}");
         }
-    }
-
-    /// dp-reps-thesis keeps a fitted mixture whose serialised form is the
-    /// covariance L L^T, refactorised on reading (`dpmm::mixture`), so a
-    /// restored run differs in the last bits of its factors: it resumes, but
-    /// not bit for bit (a known limitation of the mixture's serde form).
-    #[test]
-    fn dp_reps_thesis_resumes() {
-        use infimix::problems::Problem;
-        use infimix::problems::himmelblau::Himmelblau;
-        let p = Himmelblau::new();
-        let opts = RunOptions {
-            max_evaluations: Some(1_600),
-            parallel: false,
-            ..RunOptions::default()
-        };
-        let algo = AlgorithmState::build("dp-reps-thesis", 2, p.bounds().clone()).unwrap();
-        let mut s = StateFile::new(
-            RunConfig::default(),
-            p.bounds().clone(),
-            Session::new(algo, opts).unwrap(),
-        );
-        loop {
-            let batch = s.session.ask().unwrap();
-            if batch.is_empty() {
-                break;
-            }
-            let r: Vec<f64> = batch.iter().map(|x| p.evaluate(x)).collect();
-            s.session.tell(&r).unwrap();
-            s = parse_state(s.to_text().unwrap().as_bytes(), "x").unwrap();
-        }
-        assert_eq!(s.session.evaluations(), 1_600);
-        assert!(!s.session.solutions().is_empty());
     }
 
     #[test]
