@@ -114,8 +114,8 @@ pub struct DpRepsParams {
     /// Candidate anchors per exploration cluster: its best samples, each tested
     /// against the found solutions and against the cluster's better anchors.
     /// 1 keeps one candidate per cluster (centred on its mean). Default 8 (on
-    /// CEC 2013 problems 7 to 9 it raised the peak ratio from 0.71, 0.08, 0.33
-    /// to 0.99, 0.38, 0.52 in two runs each).
+    /// CEC 2013 problems 7 to 9 it raised the peak ratio at 1e-4 from 0.71, 0.08,
+    /// 0.33 in 2 runs to 0.99, 0.32, 0.51 in 50; docs/cec2013.md).
     pub explore_anchors: usize,
     /// An exploration batch that finds nothing new doubles the next, at most
     /// this many times. Default 5.
