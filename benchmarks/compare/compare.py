@@ -6,7 +6,8 @@ Measures, in one run (issue 7):
 * clustering: infimix Gibbs (100 sweeps) and VI (at most 100 iterations) through
   `infimix bench cluster`, against scikit-learn's BayesianGaussianMixture
   (weight_concentration_prior_type='dirichlet_process', n_components = 5K,
-  max_iter = 100), on N = 1e4 and 1e5 points, d = 2 and 8, K = 10, DPMMSubClusters
+  max_iter = 100, once with tol = 0 so that exactly 100 iterations run, once with
+  its default tol = 1e-3), on N = 1e4 and 1e5 points, d = 2 and 8, K = 10, DPMMSubClusters
   protocol data. The points are generated once by `infimix bench cluster
   --save-data` and the very same array is given to scikit-learn: seconds of the
   fit alone and NMI (arithmetic normalisation, as sklearn's default) for each;
@@ -28,6 +29,7 @@ results in --cache, so parts can be rerun alone (--parts) and the page rebuilt.
 
 import argparse
 import datetime
+import hashlib
 import json
 import math
 import os
@@ -88,10 +90,43 @@ def count_global_optima(solutions, f_star, n_optima, radius, eps):
 # --------------------------------------------------------------- clustering
 
 
-def part_cluster(args, cache):
-    import numpy as np
+def sklearn_fit(x, truth, k, seed, tol, cache, data_path, rerun):
+    """scikit-learn's BayesianGaussianMixture on the points x: seconds of the fit,
+    iterations run (n_iter_), convergence flag, NMI and clusters used. The result is
+    cached in `cache` under (a hash of the data file, K, seed, tol, scikit-learn
+    version), so that a rerun of infimix alone need not refit scikit-learn on the
+    same points (`--sklearn-rerun` refits). tol = 0 cannot be met (its test is
+    |change| < tol), so max_iter = 100 iterations always run."""
+    import sklearn
     from sklearn.metrics import normalized_mutual_info_score
     from sklearn.mixture import BayesianGaussianMixture
+
+    with open(data_path, "rb") as fh:
+        digest = hashlib.sha256(fh.read()).hexdigest()[:16]
+    path = os.path.join(cache, f"sklearn-{digest}-{k}-{seed}-tol{tol:g}-{sklearn.__version__}.json")
+    if os.path.exists(path) and not rerun:
+        with open(path) as fh:
+            return json.load(fh)
+    load = load_average()[0]
+    bgm = BayesianGaussianMixture(
+        n_components=5 * k, weight_concentration_prior_type="dirichlet_process",
+        max_iter=100, tol=tol, random_state=seed)
+    t = time.perf_counter()
+    bgm.fit(x)
+    seconds = time.perf_counter() - t
+    labels = bgm.predict(x)
+    out = {"seconds": seconds, "iterations": int(bgm.n_iter_), "tol": tol,
+           "converged": bool(bgm.converged_), "load": load,
+           "nmi": float(normalized_mutual_info_score(truth, labels)),
+           "clusters": int(len(set(labels.tolist()))), "version": sklearn.__version__,
+           "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")}
+    with open(path, "w") as fh:
+        json.dump(out, fh)
+    return out
+
+
+def part_cluster(args, cache):
+    import numpy as np
 
     rows = []
     for n in args.sizes:
@@ -106,21 +141,13 @@ def part_cluster(args, cache):
             vi = json.loads(sh(base + ["--method", "vi"]))
             data = np.loadtxt(path, delimiter=",")
             x, truth = data[:, :d].copy(), data[:, d].astype(int)
-            bgm = BayesianGaussianMixture(
-                n_components=5 * k, weight_concentration_prior_type="dirichlet_process",
-                max_iter=100, random_state=args.seed)
-            t = time.perf_counter()
-            bgm.fit(x)
-            sk_seconds = time.perf_counter() - t
-            labels = bgm.predict(x)
-            rows.append({
-                "n": n, "d": d, "k": k, "load": load,
-                "gibbs": gibbs, "vi": vi,
-                "sklearn": {"seconds": sk_seconds, "iterations": int(bgm.n_iter_),
-                            "converged": bool(bgm.converged_),
-                            "nmi": float(normalized_mutual_info_score(truth, labels)),
-                            "clusters": int(len(set(labels.tolist())))},
-            })
+            # The issue's protocol: 100 iterations (tol = 0, so it cannot stop
+            # early); and scikit-learn as a user would run it (default tol = 1e-3).
+            sk = sklearn_fit(x, truth, k, args.seed, 0.0, cache, path, args.sklearn_rerun)
+            sk_default = sklearn_fit(x, truth, k, args.seed, 1e-3, cache, path,
+                                     args.sklearn_rerun)
+            rows.append({"n": n, "d": d, "k": k, "load": load, "gibbs": gibbs, "vi": vi,
+                         "sklearn": sk, "sklearn_default_tol": sk_default})
             print(json.dumps(rows[-1]), flush=True)
             os.remove(path)
     return rows
@@ -330,21 +357,46 @@ def write_page(args, cache, results):
                   "sweeps, one thread. infimix VI: T = 5K, at most 100 iterations, rayon on all "
                   "cores. scikit-learn: BayesianGaussianMixture(n_components = 5K, "
                   "weight_concentration_prior_type = 'dirichlet_process', max_iter = 100), "
-                  "default k-means initialisation, BLAS on all cores.", "",
+                  "default k-means initialisation, BLAS on all cores, twice: with tol = 0, so "
+                  "that it runs exactly the 100 iterations of the issue's protocol (\"sklearn "
+                  "100 it.\"), and with its default tol = 1e-3, as a user would run it, which "
+                  "stops when the lower bound changes by less than 1e-3 (\"sklearn tol 1e-3\"; "
+                  "the iterations it ran in brackets). \"load\" is the 1-minute load average "
+                  "when the infimix fits started; scikit-learn's own is in the second table "
+                  "(its fits are cached by data and reused when only infimix is rerun, see "
+                  "benchmarks/compare/README.md).", "",
                   "| N | d | load | Gibbs s | Gibbs ms/sweep | Gibbs NMI (K) | VI s (iters) | VI NMI (K) "
-                  "| sklearn s (iters) | sklearn NMI (K) | sklearn / Gibbs | sklearn / VI "
-                  "| per iteration: sklearn / VI |",
-                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+                  "| sklearn 100 it. s | NMI (K) | sklearn tol 1e-3 s (iters) | NMI (K) |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for r in rows:
             g, v, s = r["gibbs"], r["vi"], r["sklearn"]
-            per_iter = (s['seconds'] / s['iterations']) / (v['seconds'] / v['sweeps'])
+            t = r.get("sklearn_default_tol")
+            default = (f"{t['seconds']:.2f} ({t['iterations']}) | {t['nmi']:.4f} ({t['clusters']})"
+                       if t else "- | -")
             lines.append(
                 f"| {r['n']} | {r['d']} | {r['load']:.2f} | {g['seconds']:.3f} | "
                 f"{1e3 * g['seconds_per_sweep']:.2f} | {g['nmi']:.4f} ({g['clusters']}) | "
                 f"{v['seconds']:.3f} ({v['sweeps']}) | {v['nmi']:.4f} ({v['clusters']}) | "
                 f"{s['seconds']:.2f} ({s['iterations']}) | {s['nmi']:.4f} ({s['clusters']}) | "
-                f"{s['seconds'] / g['seconds']:.1f}x | {s['seconds'] / v['seconds']:.1f}x | "
-                f"{per_iter:.1f}x |")
+                f"{default} |")
+        lines += ["", "Ratios of wall-clock fit times (scikit-learn's seconds over infimix's), "
+                  "and per iteration (scikit-learn's seconds per iteration over VI's):", "",
+                  "| N | d | sklearn 100 it. / Gibbs | sklearn tol 1e-3 / Gibbs | sklearn 100 it. / VI "
+                  "| sklearn tol 1e-3 / VI | per iteration: sklearn / VI | sklearn load (100 it., tol 1e-3) |",
+                  "|---|---|---|---|---|---|---|---|"]
+        for r in rows:
+            g, v, s = r["gibbs"], r["vi"], r["sklearn"]
+            t = r.get("sklearn_default_tol")
+            per_iter = (s['seconds'] / s['iterations']) / (v['seconds'] / v['sweeps'])
+            loads = f"{s['load']:.2f}" if "load" in s else "-"
+            if t and "load" in t:
+                loads += f", {t['load']:.2f}"
+            lines.append(
+                f"| {r['n']} | {r['d']} | {s['seconds'] / g['seconds']:.1f}x | "
+                + (f"{t['seconds'] / g['seconds']:.1f}x | " if t else "- | ")
+                + f"{s['seconds'] / v['seconds']:.1f}x | "
+                + (f"{t['seconds'] / v['seconds']:.1f}x | " if t else "- | ")
+                + f"{per_iter:.1f}x | {loads} |")
         lines.append("")
     cec = {}
     for key in ("cec-dpreps", "cec-python"):
@@ -414,6 +466,8 @@ def main():
     ap.add_argument("--sizes", default="10000,100000")
     ap.add_argument("--cec-runs", type=int, default=5)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--sklearn-rerun", action="store_true",
+                    help="refit scikit-learn even when --cache holds its result for the same data")
     args = ap.parse_args()
     args.sizes = [int(v) for v in args.sizes.split(",")]
     os.makedirs(args.cache, exist_ok=True)
