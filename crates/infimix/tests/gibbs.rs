@@ -117,6 +117,89 @@ fn warm_start_keeps_a_good_partition() {
 }
 
 #[test]
+fn subsample_start_with_every_point_is_the_sequential_start() {
+    let (x, _) = three_clusters(9);
+    let prior = NiwPrior::from_data(&x, 2, None).unwrap();
+    let run = |init: &Init| {
+        fit_gibbs(
+            prior.clone(),
+            &x,
+            None,
+            GibbsParams::default(),
+            init,
+            5,
+            Estimate::Last,
+            &mut ChaCha8Rng::seed_from_u64(10),
+        )
+        .unwrap()
+    };
+    let a = run(&Init::Sequential);
+    let b = run(&Init::Subsample {
+        points: 180,
+        sweeps: 7,
+    });
+    assert_eq!(a.labels, b.labels);
+    assert_eq!(a.trace, b.trace);
+}
+
+#[test]
+fn subsample_start_is_a_consistent_partition_of_every_point() {
+    let (x, truth) = three_clusters(11);
+    let mut w = vec![1.0; truth.len()];
+    w[3] = 0.0;
+    w[70] = 2.5;
+    let prior = NiwPrior::from_data(&x, 2, Some(&w)).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(12);
+    let s = GibbsSampler::new(
+        prior.clone(),
+        &x,
+        Some(&w),
+        GibbsParams::default(),
+        &Init::Subsample {
+            points: 90,
+            sweeps: 10,
+        },
+        &mut rng,
+    )
+    .unwrap();
+    // Every point is seated (the starting state may keep a stray singleton or two,
+    // as the sequential start does).
+    assert_eq!(s.labels().len(), truth.len());
+    assert!(ari(&s.labels(), &truth).unwrap() > 0.95);
+    // The caches are those of the labels: the same state built from the labels has
+    // the same joint density.
+    let again = GibbsSampler::new(
+        prior.clone(),
+        &x,
+        Some(&w),
+        GibbsParams {
+            concentration: Concentration::Fixed(s.alpha()),
+            ..GibbsParams::default()
+        },
+        &Init::Labels(s.labels()),
+        &mut rng,
+    )
+    .unwrap();
+    let (a, b) = (s.log_joint(), again.log_joint());
+    assert!((a - b).abs() < 1e-8 * a.abs(), "{a} against {b}");
+    let err = GibbsSampler::new(
+        prior,
+        &x,
+        None,
+        GibbsParams::default(),
+        &Init::Subsample {
+            points: 1,
+            sweeps: 10,
+        },
+        &mut rng,
+    )
+    .err()
+    .unwrap()
+    .to_string();
+    assert!(err.contains("at least 2"), "{err}");
+}
+
+#[test]
 fn zero_weight_points_sit_out_and_are_labelled_afterwards() {
     let (x, truth) = three_clusters(6);
     let mut w = vec![1.0; truth.len()];

@@ -89,6 +89,31 @@ pub enum Init {
     /// A given partition (warm start): one label per point, any non-negative
     /// integers; points with equal labels start together.
     Labels(Vec<usize>),
+    /// Burn in on a random subsample first: `points` of the points drawn
+    /// uniformly without replacement are seated sequentially and swept `sweeps`
+    /// times (with the same settings, split-merge included); they keep the
+    /// partition reached, and the other points are then seated in turn by the
+    /// collapsed conditional given the points seated before them, as in
+    /// [`Init::Sequential`]. With `points` at least the number of points of
+    /// positive weight this is [`Init::Sequential`].
+    ///
+    /// Why: a sequential pass over many points can seat two well-separated true
+    /// clusters at one table while the tables are young and the prior is broad;
+    /// single-point moves then empty that table into *several* other tables,
+    /// which can leave one Gaussian cut into large, heavily overlapping pieces.
+    /// Split-merge cannot merge those: the merge's acceptance ratio contains the
+    /// probability q that a restricted scan reproduces the current labelling of
+    /// the pieces, about exp(-(entropy of that labelling)), thousands of nats for
+    /// pieces of thousands of points (measured in docs/performance.md). On a
+    /// subsample of a few thousand points the moves mix in a few sweeps, and the
+    /// remaining points are seated against clusters that are already clean.
+    /// Only the starting state changes; the chain's target does not.
+    Subsample {
+        /// Points in the subsample (at least 2).
+        points: usize,
+        /// Sweeps on the subsample.
+        sweeps: usize,
+    },
 }
 
 /// Settings of the Gibbs sampler.
@@ -277,16 +302,85 @@ impl GibbsSampler {
                     self.add_point(i, k);
                 }
             }
-            Init::Sequential => {
-                for idx in 0..self.active_points.len() {
-                    let i = self.active_points[idx];
-                    let k = self.draw_label_collapsed(i, rng);
-                    self.add_point(i, k);
+            Init::Sequential => self.seat_remaining(rng),
+            &Init::Subsample { points, sweeps } => {
+                if points < 2 {
+                    return Err(Error::param(format!(
+                        "the subsample of Init::Subsample has {points} points; give at least 2"
+                    )));
                 }
+                let na = self.active_points.len();
+                if points < na {
+                    self.seat_subsample(points, sweeps, rng)?;
+                }
+                self.seat_remaining(rng);
             }
         }
         if self.params.variant == Variant::Uncollapsed {
             self.sample_thetas(rng)?;
+        }
+        Ok(())
+    }
+
+    /// Seats every unseated active point in turn by the collapsed conditional
+    /// given the points seated so far (one sequential pass of the restaurant).
+    fn seat_remaining<R: Rng + ?Sized>(&mut self, rng: &mut R) {
+        for idx in 0..self.active_points.len() {
+            let i = self.active_points[idx];
+            if self.labels[i] == NONE {
+                let k = self.draw_label_collapsed(i, rng);
+                self.add_point(i, k);
+            }
+        }
+    }
+
+    /// [`Init::Subsample`]'s burn-in: `points` active points drawn uniformly
+    /// without replacement (partial Fisher-Yates), a sampler with the same prior
+    /// and settings on them alone, `sweeps` sweeps, and its partition copied here.
+    /// alpha stays the starting one: the subsample chain's is calibrated to its
+    /// fewer points (larger for the same number of clusters) and would open
+    /// needless tables when the other points are seated.
+    fn seat_subsample<R: Rng + ?Sized>(
+        &mut self,
+        points: usize,
+        sweeps: usize,
+        rng: &mut R,
+    ) -> Result<()> {
+        let (d, na) = (self.d, self.active_points.len());
+        let mut order: Vec<usize> = (0..na).collect();
+        for r in 0..points {
+            let pick = rng.random_range(r..na);
+            order.swap(r, pick);
+        }
+        let mut chosen: Vec<usize> = order[..points]
+            .iter()
+            .map(|&r| self.active_points[r])
+            .collect();
+        chosen.sort_unstable();
+        let mut sub_data = Vec::with_capacity(points * d);
+        let mut sub_weights = Vec::with_capacity(points);
+        for &i in &chosen {
+            sub_data.extend_from_slice(&self.data[i * d..(i + 1) * d]);
+            sub_weights.push(self.weights[i]);
+        }
+        let mut sub = GibbsSampler::new(
+            self.prior.clone(),
+            &sub_data,
+            Some(&sub_weights),
+            self.params.clone(),
+            &Init::Sequential,
+            rng,
+        )?;
+        for _ in 0..sweeps {
+            sub.sweep(rng)?;
+        }
+        let mut slot_of = vec![NONE; sub.slots.len()];
+        for (r, &i) in chosen.iter().enumerate() {
+            let l = sub.labels[r];
+            if slot_of[l] == NONE {
+                slot_of[l] = self.open_slot();
+            }
+            self.add_point(i, slot_of[l]);
         }
         Ok(())
     }
