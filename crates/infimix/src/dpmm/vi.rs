@@ -58,7 +58,10 @@
 //! distance of their expected Gaussians); a move is kept only if the ELBO after one
 //! iteration from it exceeds the ELBO before it by more than the last plain
 //! iteration gained (and than tol |L|), so the trace stays non-decreasing and moves
-//! worth only rounding noise are refused.
+//! worth only rounding noise are refused. A move that falls short after one
+//! iteration by less than [`MOVE_RETRY`] |L| is judged after a second one (at N =
+//! 1e5 one Gaussian left in three overlapping components had its merges refused
+//! at -1.1 and -3.8 nats after one iteration, and was merged with the second).
 //!
 //! **Fitted mixture.** Components with N_k <= `prune_fraction` W (default 1e-3 of
 //! the total weight W) are left out; the others get weights E\[pi_k\] renormalised
@@ -100,6 +103,11 @@ use serde::{Deserialize, Serialize};
 /// Points per parallel work unit. Fixed, so that sums do not depend on the number
 /// of threads.
 pub const CHUNK: usize = 512;
+
+/// A move whose first iteration leaves the ELBO below its target by less than
+/// this fraction of |L| is given a second iteration before it is judged
+/// ([`ViState::merge_round`]).
+pub const MOVE_RETRY: f64 = 1e-4;
 
 /// How the responsibilities start.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -420,7 +428,12 @@ impl ViState {
 
     /// Applies `change` to the responsibilities, runs one iteration and keeps the
     /// result only if the ELBO increased by more than `min_gain`; otherwise
-    /// restores the state.
+    /// restores the state. A move whose first iteration falls short by less than
+    /// [`MOVE_RETRY`] |L| gets one more iteration and is judged on that one (the
+    /// first is then a step of the proposal, not kept in the trace): a merged
+    /// component needs an iteration or two to take its shape, and one Gaussian cut
+    /// into three overlapping pieces is only left by merging two of them first,
+    /// which one iteration can judge slightly worse.
     fn try_move(
         &mut self,
         kind: ViMove,
@@ -434,7 +447,20 @@ impl ViState {
         let saved = self.snapshot();
         change(&mut self.resp, self.t);
         self.first_moments();
-        match self.step_after(kind) {
+        let mut result = self.step_after(kind);
+        if let Ok(st) = &result
+            && st.elbo - before <= min_gain
+            && st.elbo - before > -MOVE_RETRY * before.abs()
+        {
+            result = self.step_after(kind).map(|mut st| {
+                // The first iteration was part of the proposal.
+                self.elbo.remove(len);
+                st.iter = len + 1;
+                st.change = Some(st.elbo - before);
+                st
+            });
+        }
+        match result {
             Ok(st) if st.elbo - before > min_gain => Ok(Some(st)),
             // A move that lowers the ELBO, or breaks the numerics, is rejected.
             _ => {
@@ -1251,44 +1277,55 @@ pub fn fit_vi<R: Rng + ?Sized>(
     params: &ViParams,
     rng: &mut R,
 ) -> Result<ViFit> {
-    let mut st = ViState::new(prior, data, weights, params, rng)?;
-    let mut trace = Vec::with_capacity(params.max_iter);
-    // Merge rounds are tried once the ELBO has nearly settled (relative change
-    // <= min(100 tol, 1e-3)), again after each round that accepted a move, and
-    // always before stopping.
-    let merges = params.merge_trials > 0;
-    let loose = (100.0 * params.tol).min(1e-3).max(params.tol);
-    let mut armed = merges;
-    while st.n_iter() < params.max_iter {
-        let s = st.step()?;
-        let settled = s.change.is_some_and(|c| c.abs() <= loose * s.elbo.abs());
-        let converged = s.converged;
-        trace.push(s);
-        if merges && (converged || (armed && settled)) {
-            let moved = st.merge_round()?;
-            if !moved.is_empty() {
-                st.converged = false;
-                trace.extend(moved);
-                armed = true;
-                continue;
+    ViState::new(prior, data, weights, params, rng)?.fit()
+}
+
+impl ViState {
+    /// What [`fit_vi`] does after [`ViState::new`]: iterations and merge rounds
+    /// until the stopping rule (or `max_iter` iterations in all), then the fitted
+    /// mixture of the final state. Separate so that a caller can time the
+    /// initialisation apart from the iterations.
+    pub fn fit(mut self) -> Result<ViFit> {
+        let params = self.params.clone();
+        let st = &mut self;
+        let mut trace = Vec::with_capacity(params.max_iter);
+        // Merge rounds are tried once the ELBO has nearly settled (relative change
+        // <= min(100 tol, 1e-3)), again after each round that accepted a move, and
+        // always before stopping.
+        let merges = params.merge_trials > 0;
+        let loose = (100.0 * params.tol).min(1e-3).max(params.tol);
+        let mut armed = merges;
+        while st.n_iter() < params.max_iter {
+            let s = st.step()?;
+            let settled = s.change.is_some_and(|c| c.abs() <= loose * s.elbo.abs());
+            let converged = s.converged;
+            trace.push(s);
+            if merges && (converged || (armed && settled)) {
+                let moved = st.merge_round()?;
+                if !moved.is_empty() {
+                    st.converged = false;
+                    trace.extend(moved);
+                    armed = true;
+                    continue;
+                }
+                armed = false;
             }
-            armed = false;
+            if converged {
+                break;
+            }
         }
-        if converged {
-            break;
-        }
+        Ok(ViFit {
+            mixture: st.mixture()?,
+            labels: st.labels()?,
+            elbo: st.elbo.clone(),
+            converged: st.converged,
+            n_iter: st.n_iter(),
+            alpha: st.expected_alpha(),
+            components: st.active_components(),
+            responsibilities: std::mem::take(&mut st.resp),
+            trace,
+        })
     }
-    Ok(ViFit {
-        mixture: st.mixture()?,
-        labels: st.labels()?,
-        elbo: st.elbo.clone(),
-        converged: st.converged,
-        n_iter: st.n_iter(),
-        alpha: st.expected_alpha(),
-        components: st.active_components(),
-        responsibilities: st.resp,
-        trace,
-    })
 }
 
 #[cfg(test)]
