@@ -27,13 +27,29 @@ pub enum Method {
     Vi,
 }
 
+/// How the Gibbs sampler starts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Start {
+    /// Burn in on a random subsample of 2000 points (20 sweeps), then seat the
+    /// others sequentially (`Init::Subsample`).
+    Subsample,
+    /// One sequential pass over all points (`Init::Sequential`).
+    Sequential,
+}
+
+/// Points and sweeps of `--init subsample`.
+pub const SUBSAMPLE_POINTS: usize = 2000;
+/// Sweeps on the subsample of `--init subsample`.
+pub const SUBSAMPLE_SWEEPS: usize = 20;
+
 /// Arguments of `infimix bench cluster`.
 #[derive(Debug, Parser)]
 #[command(
     long_about = "Time a Dirichlet-process mixture fit on synthetic data (DPMMSubClusters \
 protocol: K means from N(0, 100 I), covariances from IW(d + 2, I), N / K points each). Data \
 generation is not timed. Prints one JSON line: {\"seconds\", \"seconds_per_sweep\", \"nmi\", \
-\"clusters\"} (for VI, a sweep is one iteration).\n\nExample:\n  infimix bench cluster --n 10000 --d 2 --k 10"
+\"clusters\", ...} (for VI, a sweep is one iteration). Gibbs starts from a burn-in on 2000 random \
+points (--init subsample) unless --init sequential.\n\nExample:\n  infimix bench cluster --n 10000 --d 2 --k 10"
 )]
 pub struct Args {
     /// Number of points N.
@@ -65,6 +81,11 @@ pub struct Args {
     /// Split-merge proposals per sweep (Gibbs; default: the sampler's default).
     #[arg(long, value_name = "P")]
     pub proposals: Option<usize>,
+    /// How the Gibbs sampler starts: `subsample` (the default) burns in on 2000
+    /// random points for 20 sweeps, then seats the others one by one; `sequential`
+    /// seats all points one by one. Both are timed.
+    #[arg(long, value_enum, default_value_t = Start::Subsample)]
+    pub init: Start,
     /// Worker threads for VI (default: all cores); the result does not depend on
     /// it. Gibbs sampling is sequential.
     #[arg(long)]
@@ -80,13 +101,20 @@ struct Out {
     seconds_per_sweep: f64,
     /// The initialisation (Gibbs: sequential seating; VI: k-means++).
     init_seconds: f64,
+    /// NMI of the fitted labels (Gibbs: the sampled labels of the last state).
     nmi: f64,
+    /// Gibbs: NMI of the argmax labels of the last state's mixture.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    nmi_argmax: Option<f64>,
     clusters: usize,
     n: usize,
     d: usize,
     k: usize,
     method: &'static str,
     sweeps: usize,
+    /// Gibbs: how the sampler started ("subsample" or "sequential").
+    #[serde(skip_serializing_if = "Option::is_none")]
+    init: Option<&'static str>,
 }
 
 /// Synthetic data: (points row-major, true labels).
@@ -153,6 +181,7 @@ pub fn run(_ctx: &Context, args: Args) -> Result<()> {
     let start = std::time::Instant::now();
     let mut done = args.sweeps;
     let mut init_seconds = 0.0;
+    let mut mixture = None;
     let (labels, clusters) = pool.install(|| -> Result<(Vec<usize>, usize)> {
         Ok(match args.method {
             Method::Gibbs => {
@@ -160,12 +189,24 @@ pub fn run(_ctx: &Context, args: Args) -> Result<()> {
                 if args.no_split_merge {
                     params.split_merge.enabled = false;
                 }
-                let mut s =
-                    GibbsSampler::new(prior, &data, None, params, &Init::Sequential, &mut rng)?;
+                if let Some(p) = args.proposals {
+                    params.split_merge.proposals_per_sweep = p;
+                }
+                let init = match args.init {
+                    Start::Subsample => Init::Subsample {
+                        points: SUBSAMPLE_POINTS,
+                        sweeps: SUBSAMPLE_SWEEPS,
+                    },
+                    Start::Sequential => Init::Sequential,
+                };
+                let mut s = GibbsSampler::new(prior, &data, None, params, &init, &mut rng)?;
                 init_seconds = start.elapsed().as_secs_f64();
                 for _ in 0..args.sweeps {
                     s.sweep(&mut rng)?;
                 }
+                // The fitted mixture of the last state, for the argmax labels below
+                // (not timed: the state is the fit).
+                mixture = Some((s.mixture()?, start.elapsed()));
                 (s.labels(), s.clusters())
             }
             Method::Vi => {
@@ -174,26 +215,37 @@ pub fn run(_ctx: &Context, args: Args) -> Result<()> {
                     max_iter: args.sweeps,
                     ..ViParams::default()
                 };
-                let mut s = ViState::new(prior, &data, None, &params, &mut rng)?;
+                let s = ViState::new(prior, &data, None, &params, &mut rng)?;
                 init_seconds = start.elapsed().as_secs_f64();
-                for it in 0..args.sweeps {
-                    if s.step()?.converged {
-                        done = it + 1;
-                        break;
-                    }
-                }
-                let labels = s.labels()?;
-                let k = s.mixture()?.n_components();
-                (labels, k)
+                // The library's fit: coordinate ascent with merge rounds
+                // (`infimix::dpmm::vi::fit_vi`); accepted merges count as iterations.
+                let fit = s.fit()?;
+                done = fit.n_iter;
+                let k = fit.mixture.n_components();
+                (fit.labels, k)
             }
         })
     })?;
-    let seconds = start.elapsed().as_secs_f64();
+    let seconds = match &mixture {
+        Some((_, t)) => t.as_secs_f64(),
+        None => start.elapsed().as_secs_f64(),
+    };
+    // Gibbs: also the NMI of the argmax labels of the last state's mixture (each
+    // point to its most probable component, as scikit-learn's `predict` labels);
+    // `nmi` is that of the sampled labels themselves.
+    let nmi_argmax = match &mixture {
+        Some((m, _)) => {
+            let am: Vec<usize> = data.chunks(args.d).map(|x| m.predict(x)).collect();
+            Some(nmi(&am, &truth)?)
+        }
+        None => None,
+    };
     let out = Out {
         seconds,
         seconds_per_sweep: (seconds - init_seconds) / done as f64,
         init_seconds,
         nmi: nmi(&labels, &truth)?,
+        nmi_argmax,
         clusters,
         n: args.n,
         d: args.d,
@@ -203,6 +255,11 @@ pub fn run(_ctx: &Context, args: Args) -> Result<()> {
             Method::Vi => "vi",
         },
         sweeps: done,
+        init: match (args.method, args.init) {
+            (Method::Vi, _) => None,
+            (Method::Gibbs, Start::Subsample) => Some("subsample"),
+            (Method::Gibbs, Start::Sequential) => Some("sequential"),
+        },
     };
     println!("{}", serde_json::to_string(&out)?);
     Ok(())
