@@ -30,8 +30,10 @@
 //!    one sub-policy per basin it sampled.
 //! 4. **Merge and retire.** Two sub-policies whose means lie within one standard
 //!    deviation of each other (both ways) are the same mode: the worse is dropped.
-//!    A sub-policy whose standard deviations all fall below `std_tolerance` times
-//!    the box width, or whose best reward has not improved for `stall_iterations`
+//!    A sub-policy has converged when its standard deviations all fall below
+//!    `std_tolerance` times the box width and its batch's rewards span at most
+//!    `reward_tolerance` (or, whatever the rewards, below `std_floor`); a converged
+//!    sub-policy, or one whose best reward has not improved for `stall_iterations`
 //!    iterations, is retired: its best sample joins the archive of solutions
 //!    (merged with any archived solution within `duplicate_radius` times the box
 //!    diagonal).
@@ -86,12 +88,34 @@ pub struct DpRepsParams {
     /// A cluster needs at least this many particles to become a sub-policy.
     /// Default `d + 2`.
     pub min_particles: Option<usize>,
-    /// Retire a sub-policy when every standard deviation is below this times the
-    /// box width. Default 1e-7.
+    /// A sub-policy has converged when every standard deviation is below this
+    /// times the box width and its last batch's rewards span at most
+    /// `reward_tolerance`. Default 1e-4 (it only guards against flat regions:
+    /// the rewards decide; with 1e-7 and no reward condition, sub-policies spent
+    /// the budget shrinking long after their rewards had stopped changing).
     pub std_tolerance: f64,
+    /// The span `max R - min R` of a sub-policy's last batch below which it may
+    /// converge (in reward units; set it below the accuracy you need). A
+    /// sub-policy whose standard deviations are below `std_tolerance` but whose
+    /// rewards still span more goes on shrinking, down to `std_floor`: on a cusp
+    /// such as the Weierstrass components of CEC 2013 problems 11 to 20 the
+    /// reward is still 0.03 below the optimum when the standard deviation is
+    /// 1e-7 of the box (and -1e-4 needs 3e-11). Default 1e-6 (CMA-ES's `tolfun`
+    /// plays this part).
+    pub reward_tolerance: f64,
+    /// A sub-policy whose standard deviations are all below this times the box
+    /// width has converged whatever its rewards. Default 1e-13 (near the
+    /// resolution of a double on a box of width 1 to 100).
+    pub std_floor: f64,
     /// Retire a sub-policy whose best reward has not improved for this many
     /// iterations. Default 30.
     pub stall_iterations: usize,
+    /// Retire a sub-policy as a local optimum when its best reward is more than
+    /// `report_tolerance` below the best found and more than this many times its
+    /// batch's reward span below it: its samples differ far less than they lag,
+    /// so it is converging in a basin whose top cannot be reported, and the
+    /// budget goes to the other basins. 0 disables. Default 1000.
+    pub local_gap_ratio: f64,
     /// At most this many live sub-policies (the best are kept). Default 64.
     pub max_components: usize,
     /// Solutions closer than this times the box diagonal are one. Default 1e-3.
@@ -140,8 +164,11 @@ impl Default for DpRepsParams {
             explore_prior_scale: 1.0,
             concentration: Concentration::default(),
             min_particles: None,
-            std_tolerance: 1e-7,
+            std_tolerance: 1e-4,
+            reward_tolerance: 1e-6,
+            std_floor: 1e-13,
             stall_iterations: 30,
+            local_gap_ratio: 1e3,
             max_components: 64,
             duplicate_radius: 1e-3,
             report_tolerance: 1e-3,
@@ -171,6 +198,18 @@ impl DpRepsParams {
         pos("epsilon", self.epsilon)?;
         pos("explore_epsilon", self.explore_epsilon)?;
         pos("std_tolerance", self.std_tolerance)?;
+        pos("std_floor", self.std_floor)?;
+        if self.std_floor > self.std_tolerance {
+            return Err(Error::param(format!(
+                "dp-reps: std_floor = {} must be at most std_tolerance = {}",
+                self.std_floor, self.std_tolerance
+            )));
+        }
+        if !(self.reward_tolerance >= 0.0 && self.reward_tolerance.is_finite()) {
+            return Err(Error::param(
+                "dp-reps: reward_tolerance must be finite and >= 0",
+            ));
+        }
         pos("duplicate_radius", self.duplicate_radius)?;
         if !(self.taboo_fraction >= 0.0 && self.taboo_fraction < 1.0) {
             return Err(Error::param("dp-reps: taboo_fraction must be in [0, 1)"));
@@ -178,6 +217,11 @@ impl DpRepsParams {
         if !(self.report_tolerance >= 0.0 && self.report_tolerance.is_finite()) {
             return Err(Error::param(
                 "dp-reps: report_tolerance must be finite and >= 0",
+            ));
+        }
+        if !(self.local_gap_ratio >= 0.0 && self.local_gap_ratio.is_finite()) {
+            return Err(Error::param(
+                "dp-reps: local_gap_ratio must be finite and >= 0 (0 disables it)",
             ));
         }
         if !(self.ridge >= 0.0 && self.ridge.is_finite()) {
@@ -240,6 +284,11 @@ struct Component {
     best_x: Vec<f64>,
     best_reward: f64,
     last_improved: usize,
+    /// `max R - min R` over the last batch this sub-policy drew; `None` for a
+    /// new sub-policy (split off or spawned), whose members were drawn by
+    /// another distribution and may be a few close samples.
+    #[serde(default)]
+    spread: Option<f64>,
 }
 
 /// What a part of the batch is for.
@@ -276,6 +325,7 @@ struct Events {
     merged: usize,
     retired: usize,
     stalled: usize,
+    local: usize,
     rejected: usize,
 }
 
@@ -353,8 +403,8 @@ impl DpReps {
     }
 
     /// Fits a DP mixture to the REPS particles of `points` (whitened by `whiten`)
-    /// and returns the clusters with at least `min_particles` particles, as lists
-    /// of sample indices.
+    /// and returns the clusters with at least `min_particles` particles and `d + 1`
+    /// distinct samples, as lists of sample indices.
     fn dp_clusters(
         &self,
         points: &[Vec<f64>],
@@ -400,11 +450,14 @@ impl DpReps {
             clusters[fit.labels[r]].push(i);
             mass[fit.labels[r]] += mult[i];
         }
+        // A cluster also needs d + 1 distinct samples: resampling repeats the
+        // heaviest samples, and the fit of fewer distinct points is singular (held
+        // up only by the ridge), a sub-policy collapsed where it stands.
         let min = self.params.min_particles(d);
         Ok(clusters
             .into_iter()
             .zip(mass)
-            .filter(|(_, m)| *m >= min)
+            .filter(|(c, m)| *m >= min && c.len() > d)
             .map(|(c, _)| c)
             .collect())
     }
@@ -471,11 +524,16 @@ impl DpReps {
                     .unwrap_or(std::cmp::Ordering::Equal)
             })
             .ok_or_else(|| Error::numerical("dp-reps: empty cluster"))?;
+        let worst = members
+            .iter()
+            .map(|&i| rewards[i])
+            .fold(f64::INFINITY, f64::min);
         Ok(Component {
             dist,
             best_x: points[best].clone(),
             best_reward: rewards[best],
             last_improved: self.iteration,
+            spread: Some(rewards[best] - worst),
         })
     }
 
@@ -511,7 +569,11 @@ impl DpReps {
             ev.splits += 1;
             return clusters
                 .iter()
-                .map(|m| self.child(points, rewards, &sol.weights, m, None))
+                .map(|m| {
+                    let mut child = self.child(points, rewards, &sol.weights, m, None)?;
+                    child.spread = None;
+                    Ok(child)
+                })
                 .collect();
         }
         let all: Vec<usize> = (0..points.len()).collect();
@@ -575,7 +637,8 @@ impl DpReps {
         };
         let mut out = Vec::new();
         for m in &clusters {
-            let base = self.child(points, rewards, &sol.weights, m, None)?;
+            let mut base = self.child(points, rewards, &sol.weights, m, None)?;
+            base.spread = None;
             // Anchors: the cluster's best samples (the first is `base.best_x`).
             let mut anchors = m.clone();
             anchors.sort_by(|&a, &b| rewards[b].total_cmp(&rewards[a]));
@@ -793,12 +856,26 @@ impl DpReps {
         let iteration = self.iteration + 1;
         let mut live = Vec::new();
         let mut archive = self.archive.clone();
+        let best_found = archive
+            .iter()
+            .map(|s| s.reward)
+            .chain(kept.iter().map(|c| c.best_reward))
+            .fold(f64::NEG_INFINITY, f64::max);
         for c in kept {
-            let converged = self.max_relative_std(&c) < self.params.std_tolerance;
+            let std = self.max_relative_std(&c);
+            let spread = c.spread.unwrap_or(f64::INFINITY);
+            let converged = std < self.params.std_floor
+                || (std < self.params.std_tolerance && spread <= self.params.reward_tolerance);
             let stalled = iteration - c.last_improved.min(iteration) > self.params.stall_iterations;
-            if converged || stalled {
+            let gap = best_found - c.best_reward;
+            let local = self.params.local_gap_ratio > 0.0
+                && gap > self.params.report_tolerance
+                && gap > self.params.local_gap_ratio * spread;
+            if converged || stalled || local {
                 ev.retired += 1;
-                if !converged {
+                if local && !converged {
+                    ev.local += 1;
+                } else if !converged {
                     ev.stalled += 1;
                 }
                 Self::archive_insert(&mut archive, c.best_x, c.best_reward, radius);
@@ -840,6 +917,7 @@ impl DpReps {
                 ("retired".into(), ev.retired as f64),
                 ("rejected".into(), ev.rejected as f64),
                 ("stalled".into(), ev.stalled as f64),
+                ("local".into(), ev.local as f64),
                 ("explored".into(), if explored { 1.0 } else { 0.0 }),
             ],
         })
