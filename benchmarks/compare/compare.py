@@ -3,7 +3,8 @@
 
 Measures, in one run (issue 7):
 
-* clustering: infimix Gibbs (100 sweeps) and VI (at most 100 iterations) through
+* clustering: infimix Gibbs (100 sweeps, from a subsample burn-in) and VI (the
+  library's fit with merge rounds, at most 100 iterations) through
   `infimix bench cluster`, against scikit-learn's BayesianGaussianMixture
   (weight_concentration_prior_type='dirichlet_process', n_components = 5K,
   max_iter = 100, once with tol = 0 so that exactly 100 iterations run, once with
@@ -354,8 +355,13 @@ def write_page(args, cache, results):
         lines += ["## Clustering: infimix against scikit-learn", "",
                   "Same points for both (DPMMSubClusters protocol, K = 10, seed "
                   f"{args.seed}); fit time only. infimix Gibbs: collapsed, split-merge, 100 "
-                  "sweeps, one thread. infimix VI: T = 5K, at most 100 iterations, rayon on all "
-                  "cores. scikit-learn: BayesianGaussianMixture(n_components = 5K, "
+                  "sweeps, one thread, started by `Init::Subsample` (20 sweeps on 2000 random "
+                  "points, then the others seated one by one; timed with the fit); its NMI is "
+                  "that of the sampled labels of the last state, and \"argmax\" that of each "
+                  "point's most probable component of the last state's mixture (what "
+                  "scikit-learn's `predict` gives). infimix VI: the library's fit (coordinate "
+                  "ascent with merge rounds, relative tolerance 1e-6), T = 5K, at most 100 "
+                  "iterations, rayon on all cores. scikit-learn: BayesianGaussianMixture(n_components = 5K, "
                   "weight_concentration_prior_type = 'dirichlet_process', max_iter = 100), "
                   "default k-means initialisation, BLAS on all cores, twice: with tol = 0, so "
                   "that it runs exactly the 100 iterations of the issue's protocol (\"sklearn "
@@ -365,9 +371,9 @@ def write_page(args, cache, results):
                   "when the infimix fits started; scikit-learn's own is in the second table "
                   "(its fits are cached by data and reused when only infimix is rerun, see "
                   "benchmarks/compare/README.md).", "",
-                  "| N | d | load | Gibbs s | Gibbs ms/sweep | Gibbs NMI (K) | VI s (iters) | VI NMI (K) "
-                  "| sklearn 100 it. s | NMI (K) | sklearn tol 1e-3 s (iters) | NMI (K) |",
-                  "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+                  "| N | d | load | Gibbs s | Gibbs ms/sweep | Gibbs NMI (K) | argmax NMI | VI s (iters) "
+                  "| VI NMI (K) | sklearn 100 it. s | NMI (K) | sklearn tol 1e-3 s (iters) | NMI (K) |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for r in rows:
             g, v, s = r["gibbs"], r["vi"], r["sklearn"]
             t = r.get("sklearn_default_tol")
@@ -376,7 +382,8 @@ def write_page(args, cache, results):
             lines.append(
                 f"| {r['n']} | {r['d']} | {r['load']:.2f} | {g['seconds']:.3f} | "
                 f"{1e3 * g['seconds_per_sweep']:.2f} | {g['nmi']:.4f} ({g['clusters']}) | "
-                f"{v['seconds']:.3f} ({v['sweeps']}) | {v['nmi']:.4f} ({v['clusters']}) | "
+                + (f"{g['nmi_argmax']:.4f} | " if "nmi_argmax" in g else "- | ")
+                + f"{v['seconds']:.3f} ({v['sweeps']}) | {v['nmi']:.4f} ({v['clusters']}) | "
                 f"{s['seconds']:.2f} ({s['iterations']}) | {s['nmi']:.4f} ({s['clusters']}) | "
                 f"{default} |")
         lines += ["", "Ratios of wall-clock fit times (scikit-learn's seconds over infimix's), "
