@@ -52,7 +52,7 @@ use crate::search::ask_tell::{
     AskTell, ComponentView, IterationDiagnostics, Solution, StopReason, check_rewards,
 };
 use crate::search::gaussian::GaussianSearch;
-use crate::search::reps::{solve_reps, weighted_gaussian_fit};
+use crate::search::reps::{RepsSolution, solve_reps, weighted_gaussian_fit};
 use crate::search::resample::systematic;
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
@@ -70,6 +70,15 @@ pub struct DpRepsParams {
     /// KL bound of the exploration batch's REPS weights. Default 1.5: the
     /// particles keep about a quarter of the uniform samples, the best ones.
     pub explore_epsilon: f64,
+    /// The smallest effective sample size of the exploration weights, as a
+    /// fraction of `explore_samples` (a doubled batch keeps the same floor, so
+    /// that the DP fit stays small): when the KL bound `explore_epsilon` gives fewer
+    /// (heavy-tailed rewards: a few samples near high peaks take the weight),
+    /// the bound is lowered until the ESS reaches it. Default 0.25 (on CEC 2013
+    /// problem 8 the KL bound alone kept an ESS of 9 of 300 uniform samples, too
+    /// few particles for any cluster, and explorations of 300 to 4 800 samples
+    /// proposed nothing). 0 disables it.
+    pub explore_min_ess: f64,
     /// Samples each live sub-policy draws per iteration. Default `max(20, 2 d (d + 3))`
     /// (reps's population: with `8 + 6 d`, sub-policies in 10 to 20 dimensions
     /// collapsed before reaching their optimum; docs/robot-skills.md).
@@ -157,6 +166,7 @@ impl Default for DpRepsParams {
         DpRepsParams {
             epsilon: 1.0,
             explore_epsilon: 1.5,
+            explore_min_ess: 0.25,
             samples_per_component: None,
             explore_samples: None,
             gibbs_sweeps: 10,
@@ -211,6 +221,11 @@ impl DpRepsParams {
             ));
         }
         pos("duplicate_radius", self.duplicate_radius)?;
+        if !(self.explore_min_ess >= 0.0 && self.explore_min_ess <= 1.0) {
+            return Err(Error::param(
+                "dp-reps: explore_min_ess must be in [0, 1] (a fraction of the exploration batch)",
+            ));
+        }
         if !(self.taboo_fraction >= 0.0 && self.taboo_fraction < 1.0) {
             return Err(Error::param("dp-reps: taboo_fraction must be in [0, 1)"));
         }
@@ -595,7 +610,7 @@ impl DpReps {
         live: &[Component],
         rng: &mut ChaCha8Rng,
     ) -> Result<Vec<Candidate>> {
-        let sol = solve_reps(rewards, self.params.explore_epsilon)?;
+        let sol = self.explore_weights(rewards)?;
         let lower = self.bounds.lower.clone();
         let widths = self.widths.clone();
         let whiten = move |x: &[f64], out: &mut [f64]| {
@@ -679,6 +694,35 @@ impl DpReps {
             }
         }
         Ok(out)
+    }
+
+    /// The exploration batch's REPS weights: the KL bound `explore_epsilon`, lowered
+    /// (by bisection on ln epsilon, 40 steps) when its effective sample size is
+    /// below `explore_min_ess` times `explore_samples`, so that heavy-tailed rewards still
+    /// leave particles in several basins.
+    fn explore_weights(&self, rewards: &[f64]) -> Result<RepsSolution> {
+        let sol = solve_reps(rewards, self.params.explore_epsilon)?;
+        let target =
+            self.params.explore_min_ess * self.params.explore_size(self.bounds.dim()) as f64;
+        if sol.ess >= target {
+            return Ok(sol);
+        }
+        let (mut lo, mut hi) = ((1e-6f64).ln(), self.params.explore_epsilon.ln());
+        let mut best = solve_reps(rewards, lo.exp())?;
+        if best.ess < target {
+            return Ok(best);
+        }
+        for _ in 0..40 {
+            let mid = 0.5 * (lo + hi);
+            let s = solve_reps(rewards, mid.exp())?;
+            if s.ess >= target {
+                lo = mid;
+                best = s;
+            } else {
+                hi = mid;
+            }
+        }
+        Ok(best)
     }
 
     /// A candidate sub-policy centred on an anchor sample `x`: the cluster's
