@@ -568,7 +568,8 @@ fn report(
         args.runs,
         args.out.display()
     );
-    let run_seconds = |v: &mut dyn Iterator<Item = f64>| v.sum::<f64>();
+    // f64's `sum` of nothing is -0.0, which would print as "-0 s".
+    let run_seconds = |v: &mut dyn Iterator<Item = f64>| v.fold(0.0, |a, b| a + b);
     let hb_seconds = run_seconds(&mut hb.iter().map(|r| r.seconds));
     let cec_seconds = run_seconds(&mut cec.iter().map(|r| r.seconds));
     let mut md = String::new();
