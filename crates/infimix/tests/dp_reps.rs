@@ -140,3 +140,66 @@ fn every_algorithm_builds_and_unknown_names_are_explained() {
         .to_string();
     assert!(e.contains("dp-reps") && e.contains("cma"), "{e}");
 }
+
+/// A cusp, reward `-|x - 0.3|^0.5`: near the optimum the reward changes far faster
+/// than the distance, as at the Weierstrass components of CEC 2013 problems 11 to
+/// 20. A sub-policy must go on until its rewards stop changing, not stop when its
+/// standard deviation is small (at 1e-7 of the box the reward would still be
+/// about -5e-4 below the optimum).
+#[test]
+fn dp_reps_converges_onto_a_cusp() {
+    let bounds = infimix::problems::Bounds::new(vec![-1.0], vec![1.0]).unwrap();
+    let params = DpRepsParams {
+        seed: 3,
+        ..DpRepsParams::default()
+    };
+    let mut a = DpReps::new(params, bounds).unwrap();
+    while a.evaluations() < 20_000 && a.stop_reasons().is_empty() {
+        let xs = a.ask().unwrap();
+        let r: Vec<f64> = xs.iter().map(|x| -(x[0] - 0.3).abs().sqrt()).collect();
+        a.tell(&r).unwrap();
+    }
+    let sols = a.solutions();
+    assert_eq!(sols.len(), 1, "{sols:?}");
+    assert!(sols[0].reward > -1e-5, "{sols:?}");
+    assert!((sols[0].x[0] - 0.3).abs() < 1e-10, "{sols:?}");
+}
+
+#[test]
+fn impossible_convergence_settings_are_explained() {
+    let bounds = Himmelblau::new().bounds().clone();
+    let bad = [
+        (
+            DpRepsParams {
+                std_floor: 1e-3,
+                ..DpRepsParams::default()
+            },
+            "std_floor",
+        ),
+        (
+            DpRepsParams {
+                reward_tolerance: f64::NAN,
+                ..DpRepsParams::default()
+            },
+            "reward_tolerance",
+        ),
+        (
+            DpRepsParams {
+                local_gap_ratio: -1.0,
+                ..DpRepsParams::default()
+            },
+            "local_gap_ratio",
+        ),
+        (
+            DpRepsParams {
+                explore_min_ess: 1.5,
+                ..DpRepsParams::default()
+            },
+            "explore_min_ess",
+        ),
+    ];
+    for (params, name) in bad {
+        let err = DpReps::new(params, bounds.clone()).unwrap_err().to_string();
+        assert!(err.contains(name), "{err}");
+    }
+}

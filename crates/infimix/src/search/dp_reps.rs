@@ -205,6 +205,15 @@ impl DpRepsParams {
                 )))
             }
         };
+        let nonneg = |name: &str, v: f64| {
+            if v.is_finite() && v >= 0.0 {
+                Ok(())
+            } else {
+                Err(Error::param(format!(
+                    "dp-reps: {name} = {v} must be a finite number >= 0"
+                )))
+            }
+        };
         pos("epsilon", self.epsilon)?;
         pos("explore_epsilon", self.explore_epsilon)?;
         pos("std_tolerance", self.std_tolerance)?;
@@ -215,11 +224,7 @@ impl DpRepsParams {
                 self.std_floor, self.std_tolerance
             )));
         }
-        if !(self.reward_tolerance >= 0.0 && self.reward_tolerance.is_finite()) {
-            return Err(Error::param(
-                "dp-reps: reward_tolerance must be finite and >= 0",
-            ));
-        }
+        nonneg("reward_tolerance", self.reward_tolerance)?;
         pos("duplicate_radius", self.duplicate_radius)?;
         if !(self.explore_min_ess >= 0.0 && self.explore_min_ess <= 1.0) {
             return Err(Error::param(
@@ -229,19 +234,9 @@ impl DpRepsParams {
         if !(self.taboo_fraction >= 0.0 && self.taboo_fraction < 1.0) {
             return Err(Error::param("dp-reps: taboo_fraction must be in [0, 1)"));
         }
-        if !(self.report_tolerance >= 0.0 && self.report_tolerance.is_finite()) {
-            return Err(Error::param(
-                "dp-reps: report_tolerance must be finite and >= 0",
-            ));
-        }
-        if !(self.local_gap_ratio >= 0.0 && self.local_gap_ratio.is_finite()) {
-            return Err(Error::param(
-                "dp-reps: local_gap_ratio must be finite and >= 0 (0 disables it)",
-            ));
-        }
-        if !(self.ridge >= 0.0 && self.ridge.is_finite()) {
-            return Err(Error::param("dp-reps: ridge must be finite and >= 0"));
-        }
+        nonneg("report_tolerance", self.report_tolerance)?;
+        nonneg("local_gap_ratio", self.local_gap_ratio)?;
+        nonneg("ridge", self.ridge)?;
         self.concentration.validate()?;
         if self.gibbs_sweeps == 0 || self.explore_sweeps == 0 {
             return Err(Error::param(
