@@ -203,3 +203,54 @@ fn impossible_convergence_settings_are_explained() {
         assert!(err.contains(name), "{err}");
     }
 }
+
+/// The value of a named entry of an iteration's diagnostics.
+fn extra(d: &infimix::search::ask_tell::IterationDiagnostics, key: &str) -> f64 {
+    d.extra
+        .iter()
+        .find(|(k, _)| k == key)
+        .map(|(_, v)| *v)
+        .unwrap()
+}
+
+/// On a concave reward every hill-valley test finds no valley, so every
+/// candidate of a late exploration is rejected by its first (nearest) test: the
+/// probe batch holds three probes per candidate, and the next batch is a new
+/// exploration. (Testing a candidate against all its references at once cost
+/// three probes per reference and better anchor.)
+#[test]
+fn hill_valley_tests_stop_at_the_first_reference_in_the_same_basin() {
+    let bounds = infimix::problems::Bounds::new(vec![-1.0; 2], vec![1.0; 2]).unwrap();
+    let reward = |x: &Vec<f64>| -(x[0] - 0.2).powi(2) - (x[1] + 0.1).powi(2);
+    let params = DpRepsParams {
+        seed: 5,
+        stop_after_empty_explorations: 0,
+        ..DpRepsParams::default()
+    };
+    let explore = params.explore_size(2);
+    let mut a = DpReps::new(params, bounds).unwrap();
+    let mut probe_batches = 0;
+    let mut after_probes = false;
+    while a.evaluations() < 30_000 {
+        let live = a.components().len();
+        let xs = a.ask().unwrap();
+        if after_probes {
+            // The round ended: an exploration batch (doubled), no sub-policy.
+            assert!(xs.len() >= 2 * explore, "{}", xs.len());
+            assert!(a.components().is_empty());
+        }
+        let r: Vec<f64> = xs.iter().map(reward).collect();
+        let d = a.tell(&r).unwrap();
+        after_probes = false;
+        let rejected = extra(&d, "rejected");
+        if rejected > 0.0 && live == 0 {
+            assert_eq!(xs.len() as f64, 3.0 * rejected, "iteration {}", d.iteration);
+            assert_eq!(extra(&d, "spawned"), 0.0);
+            probe_batches += 1;
+            after_probes = true;
+        }
+    }
+    assert!(probe_batches >= 3, "{probe_batches}");
+    let sols = a.solutions();
+    assert_eq!(sols.len(), 1, "{sols:?}");
+}
