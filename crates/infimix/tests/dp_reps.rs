@@ -254,3 +254,32 @@ fn hill_valley_tests_stop_at_the_first_reference_in_the_same_basin() {
     let sols = a.solutions();
     assert_eq!(sols.len(), 1, "{sols:?}");
 }
+
+/// CEC 2013 problem 7 (Vincent, 2-D): 36 optima whose basins differ in area by
+/// a factor of about 1 600. Uniform exploration hits the small ones rarely;
+/// drawing half of each exploration around the found solutions, at their
+/// spacing, finds their neighbours. With the same seeds and 20 000 evaluations,
+/// neighbour sampling finds at least 33 of the 36 in every run, and clearly
+/// more in total than uniform exploration alone (33 to 35 against 28 to 32).
+#[test]
+fn exploring_around_found_solutions_finds_the_small_basins() {
+    let p = infimix::problems::cec2013::Cec2013::new(7, None).unwrap();
+    let found = |neighbour_fraction: f64, seed: u64| {
+        let params = DpRepsParams {
+            seed,
+            neighbour_fraction,
+            ..DpRepsParams::default()
+        };
+        let mut a = DpReps::new(params, p.bounds().clone()).unwrap();
+        run(&mut a, &p, 20_000);
+        let pts: Vec<Vec<f64>> = a.solutions().into_iter().map(|s| s.x).collect();
+        p.count_global_optima(&pts, 1e-4).unwrap()
+    };
+    let with: Vec<usize> = (0..4).map(|s| found(0.5, s)).collect();
+    let without: Vec<usize> = (0..4).map(|s| found(0.0, s)).collect();
+    assert!(with.iter().all(|&k| k >= 33), "{with:?}");
+    assert!(
+        with.iter().sum::<usize>() >= without.iter().sum::<usize>() + 10,
+        "{with:?} against {without:?}"
+    );
+}

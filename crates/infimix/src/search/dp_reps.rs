@@ -56,6 +56,7 @@ use crate::search::reps::{RepsSolution, solve_reps, weighted_gaussian_fit};
 use crate::search::resample::systematic;
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
+use rand_distr::Distribution;
 use serde::{Deserialize, Serialize};
 
 /// Where the hill-valley probes lie on the segment between two points.
@@ -146,6 +147,17 @@ pub struct DpRepsParams {
     /// them. Default 0 (off: on CEC 2013 problems 7 to 9 it helped one and hurt
     /// two in single runs).
     pub taboo_fraction: f64,
+    /// The fraction of each exploration batch drawn around the good archived
+    /// solutions instead of uniformly, once at least 2 d of them are archived (a
+    /// landscape tiled by many basins): around a solution at distance r from its
+    /// d-th nearest good neighbour, a point at distance U(r / 2, 2 r) in a
+    /// uniform direction. The unfound basins of such a landscape border the
+    /// found ones, at about their spacing, while uniform samples hit a basin in
+    /// proportion to its volume and miss the small ones. Default 0.5 (on CEC
+    /// 2013 problem 9, Vincent 3-D, whose 216 basins differ in volume by a factor
+    /// of 10^4: peak ratio 0.80 -> 0.99 in 5 runs; problems with fewer than 2 d
+    /// optima never use it). 0 disables it.
+    pub neighbour_fraction: f64,
     /// Hill-valley tests of a candidate against its nearest found solutions.
     /// Default 3 (three probes each).
     pub hill_valley_references: usize,
@@ -190,6 +202,7 @@ impl Default for DpRepsParams {
             ridge: 1e-10,
             max_resamples: 20,
             taboo_fraction: 0.0,
+            neighbour_fraction: 0.5,
             hill_valley_references: 3,
             explore_anchors: 8,
             explore_doublings: 5,
@@ -234,6 +247,11 @@ impl DpRepsParams {
         if !(self.explore_min_ess >= 0.0 && self.explore_min_ess <= 1.0) {
             return Err(Error::param(
                 "dp-reps: explore_min_ess must be in [0, 1] (a fraction of the exploration batch)",
+            ));
+        }
+        if !(self.neighbour_fraction >= 0.0 && self.neighbour_fraction <= 1.0) {
+            return Err(Error::param(
+                "dp-reps: neighbour_fraction must be in [0, 1]",
             ));
         }
         if !(self.taboo_fraction >= 0.0 && self.taboo_fraction < 1.0) {
@@ -826,6 +844,61 @@ impl DpReps {
             .collect()
     }
 
+    /// The good archived solutions (within `report_tolerance` of the best), each
+    /// with the distance r to its d-th nearest good neighbour (the spacing of the
+    /// basins around it), when there are at least 2 d of them.
+    fn neighbour_centres(&self) -> Vec<(Vec<f64>, f64)> {
+        let best = self
+            .archive
+            .iter()
+            .map(|s| s.reward)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let good: Vec<&Solution> = self
+            .archive
+            .iter()
+            .filter(|s| s.reward >= best - self.params.report_tolerance)
+            .collect();
+        if good.len() < 2 * self.bounds.dim() {
+            return Vec::new();
+        }
+        good.iter()
+            .enumerate()
+            .map(|(i, a)| {
+                let mut ds: Vec<f64> = good
+                    .iter()
+                    .enumerate()
+                    .filter(|(j, _)| *j != i)
+                    .map(|(_, b)| dist(&a.x, &b.x))
+                    .collect();
+                ds.sort_by(f64::total_cmp);
+                let r = ds[(a.x.len() - 1).min(ds.len() - 1)];
+                (a.x.clone(), r)
+            })
+            .collect()
+    }
+
+    /// One point around a found solution (see `neighbour_fraction`), inside the
+    /// box (redrawn up to `max_resamples` times, then clamped).
+    fn neighbour_sample(&self, centre: &(Vec<f64>, f64), rng: &mut ChaCha8Rng) -> Vec<f64> {
+        let (c, r) = centre;
+        let mut x = c.clone();
+        for _ in 0..=self.params.max_resamples {
+            let z: Vec<f64> = (0..c.len())
+                .map(|_| rand_distr::StandardNormal.sample(rng))
+                .collect();
+            let norm = z.iter().map(|v| v * v).sum::<f64>().sqrt().max(1e-300);
+            let rho = r * (0.5 + 1.5 * rng.random::<f64>());
+            for j in 0..c.len() {
+                x[j] = c[j] + rho * z[j] / norm;
+            }
+            if self.bounds.contains(&x) {
+                return x;
+            }
+        }
+        self.bounds.clamp(&mut x);
+        x
+    }
+
     fn archive_insert(archive: &mut Vec<Solution>, x: Vec<f64>, reward: f64, radius: f64) {
         if let Some(s) = archive.iter_mut().find(|s| dist(&s.x, &x) <= radius) {
             if reward > s.reward {
@@ -1032,7 +1105,17 @@ impl AskTell for DpReps {
             let n = self.params.explore_size(d)
                 << self.empty_explorations.min(self.params.explore_doublings);
             let taboo = self.taboo_regions();
-            let mut drawn = 0;
+            let centres = self.neighbour_centres();
+            let around = if centres.is_empty() {
+                0
+            } else {
+                (self.params.neighbour_fraction * n as f64).round() as usize
+            };
+            for _ in 0..around {
+                let c = &centres[rng.random_range(0..centres.len())];
+                points.push(self.neighbour_sample(c, &mut rng));
+            }
+            let mut drawn = around;
             let mut tries = 0;
             while drawn < n {
                 let x: Vec<f64> = (0..d)
