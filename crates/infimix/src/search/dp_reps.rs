@@ -998,11 +998,17 @@ impl DpReps {
             .chain(kept.iter().map(|c| c.best_reward))
             .fold(f64::NEG_INFINITY, f64::max);
         for c in kept {
-            // A sub-policy whose mean is within one standard deviation of an
+            // A sub-policy whose mean is within one standard deviation of a good
             // archived solution is converging onto that solution again (the
-            // one-way form of the merge rule above): it is dropped, and only its
-            // best sample is kept if it improves the archived one.
-            if archive.iter().any(|s| mahalanobis2(&c.dist, &s.x) < 1.0) {
+            // one-way form of the merge rule above): it is dropped. Archived
+            // local optima do not count: a sub-policy climbing past one towards
+            // a better top is not on its way there (on CEC 2013 problem 8 the
+            // unfound global optima lie 0.2 to 0.9 from archived local ones), and
+            // a basin retired short of its top may be searched again.
+            if archive.iter().any(|s| {
+                s.reward >= best_found - self.params.report_tolerance
+                    && mahalanobis2(&c.dist, &s.x) < 1.0
+            }) {
                 ev.merged += 1;
                 continue;
             }
