@@ -1225,3 +1225,62 @@ impl AskTell for DpReps {
         self.evaluations
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A run on [-1, 1]^2 with one archived solution at `(0.3, 0.3)` of reward
+    /// `archived_reward` and one live sub-policy centred 0.05 from it (standard
+    /// deviation 0.1), told the rewards `-|x - (0.3, 0.3)|^2` for 5 iterations.
+    /// Returns the iteration after which the sub-policy was gone, if it was.
+    fn sub_policy_near_an_archived_solution(archived_reward: f64) -> (DpReps, Option<usize>) {
+        let bounds = Bounds::new(vec![-1.0; 2], vec![1.0; 2]).unwrap();
+        let mut a = DpReps::new(DpRepsParams::default(), bounds.clone()).unwrap();
+        a.archive.push(Solution {
+            x: vec![0.3, 0.3],
+            reward: archived_reward,
+            weight: 0.0,
+        });
+        let mean = vec![0.35, 0.3];
+        a.components.push(Component {
+            dist: GaussianSearch::new(mean.clone(), vec![0.01, 0.0, 0.0, 0.01], bounds, 20)
+                .unwrap(),
+            best_x: mean,
+            best_reward: -0.0025,
+            last_improved: 0,
+            spread: None,
+        });
+        for it in 1..=5 {
+            let xs = a.ask().unwrap();
+            let r: Vec<f64> = xs
+                .iter()
+                .map(|x| -(x[0] - 0.3).powi(2) - (x[1] - 0.3).powi(2))
+                .collect();
+            a.tell(&r).unwrap();
+            if a.components.is_empty() {
+                return (a, Some(it));
+            }
+        }
+        (a, None)
+    }
+
+    /// Dropped within a few iterations, long before it could converge (its
+    /// standard deviation is still about 0.04, against 2e-4 for convergence).
+    #[test]
+    fn a_sub_policy_converging_onto_a_good_archived_solution_is_dropped() {
+        let (a, gone) = sub_policy_near_an_archived_solution(0.0);
+        assert!(gone.is_some(), "{:?}", a.components);
+        assert_eq!(a.archive.len(), 1, "{:?}", a.archive);
+        assert_eq!(a.archive[0].reward, 0.0);
+    }
+
+    #[test]
+    fn an_archived_local_optimum_does_not_stop_a_sub_policy() {
+        // The archived point is 10 below the sub-policy's rewards: a local optimum
+        // (as if the reward had another top nearby), which must not block it.
+        let (a, gone) = sub_policy_near_an_archived_solution(-10.0);
+        assert_eq!(gone, None, "{:?}", a.archive);
+        assert_eq!(a.components.len(), 1);
+    }
+}
