@@ -664,15 +664,9 @@ impl DpReps {
         // References: good archived solutions (within the report tolerance of the
         // best; a basin whose sub-policy stalled short of its optimum may be
         // explored again) and the live sub-policies' best samples.
-        let best = self
-            .archive
-            .iter()
-            .map(|s| s.reward)
-            .fold(f64::NEG_INFINITY, f64::max);
         let refs: Vec<(&[f64], f64)> = self
-            .archive
-            .iter()
-            .filter(|s| s.reward >= best - self.params.report_tolerance)
+            .good_archived()
+            .into_iter()
             .map(|s| (s.x.as_slice(), s.reward))
             .chain(live.iter().map(|c| (c.best_x.as_slice(), c.best_reward)))
             .collect();
@@ -813,6 +807,19 @@ impl DpReps {
         probe_rewards.iter().any(|v| *v < floor)
     }
 
+    /// The archived solutions within `report_tolerance` of the best archived one.
+    fn good_archived(&self) -> Vec<&Solution> {
+        let best = self
+            .archive
+            .iter()
+            .map(|s| s.reward)
+            .fold(f64::NEG_INFINITY, f64::max);
+        self.archive
+            .iter()
+            .filter(|s| s.reward >= best - self.params.report_tolerance)
+            .collect()
+    }
+
     /// Taboo regions of the exploration (after Ahrari et al.'s RS-CMSA, 2017):
     /// around each good archived solution, a ball of `taboo_fraction` times the
     /// distance to its nearest other archived solution; exploration samples are
@@ -822,16 +829,7 @@ impl DpReps {
         if self.params.taboo_fraction == 0.0 {
             return Vec::new();
         }
-        let best = self
-            .archive
-            .iter()
-            .map(|s| s.reward)
-            .fold(f64::NEG_INFINITY, f64::max);
-        let good: Vec<&Solution> = self
-            .archive
-            .iter()
-            .filter(|s| s.reward >= best - self.params.report_tolerance)
-            .collect();
+        let good = self.good_archived();
         good.iter()
             .map(|a| {
                 let nn = good
@@ -848,16 +846,7 @@ impl DpReps {
     /// with the distance r to its d-th nearest good neighbour (the spacing of the
     /// basins around it), when there are at least 2 d of them.
     fn neighbour_centres(&self) -> Vec<(Vec<f64>, f64)> {
-        let best = self
-            .archive
-            .iter()
-            .map(|s| s.reward)
-            .fold(f64::NEG_INFINITY, f64::max);
-        let good: Vec<&Solution> = self
-            .archive
-            .iter()
-            .filter(|s| s.reward >= best - self.params.report_tolerance)
-            .collect();
+        let good = self.good_archived();
         if good.len() < 2 * self.bounds.dim() {
             return Vec::new();
         }
