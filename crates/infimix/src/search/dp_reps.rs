@@ -10,7 +10,9 @@
 //! 1. **Ask.** Every live sub-policy k draws `samples_per_component` points from
 //!    N(mu_k, Sigma_k) inside the box (the gating is uniform over the live
 //!    sub-policies, so that no mode is starved). When no sub-policy is alive, an
-//!    exploration batch of `explore_samples` points is drawn uniformly in the box.
+//!    exploration batch of `explore_samples` points is drawn uniformly in the box
+//!    (half of it around the found solutions, at their spacing, once 2 d are
+//!    archived: `neighbour_fraction`).
 //! 2. **REPS per sub-policy** (thesis 3.1): the dual is solved on each
 //!    sub-policy's own samples, with its own eta_k and KL bound epsilon, giving
 //!    weights p_i ∝ exp(R_i / eta_k).
@@ -26,10 +28,13 @@
 //!    `explore_anchors` samples of each cluster are candidate sub-policies, and a
 //!    candidate becomes one only when hill-valley probes separate it from the
 //!    nearest found solutions and from the better anchors of its cluster
-//!    (hill-valley clustering, Maree et al. 2018), so that one exploration starts
+//!    (hill-valley clustering, Maree et al. 2018; one test per batch, nearest
+//!    first, until one puts it in a known basin), so that one exploration starts
 //!    one sub-policy per basin it sampled.
 //! 4. **Merge and retire.** Two sub-policies whose means lie within one standard
-//!    deviation of each other (both ways) are the same mode: the worse is dropped.
+//!    deviation of each other (both ways) are the same mode: the worse is dropped;
+//!    so is a sub-policy whose mean comes within one standard deviation of a good
+//!    archived solution.
 //!    A sub-policy has converged when its standard deviations all fall below
 //!    `std_tolerance` times the box width and its batch's rewards span at most
 //!    `reward_tolerance` (or, whatever the rewards, below `std_floor`); a converged
