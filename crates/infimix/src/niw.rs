@@ -154,9 +154,9 @@ impl NiwPrior {
     /// - kappa_0 = 0.01: cluster means may lie anywhere within about ten cluster
     ///   widths of the data mean, and the posterior means are shrunk towards mu_0 by
     ///   only kappa_0 / (kappa_0 + W_k);
-    /// - nu_0 = d + 2, the smallest integer for which E[Sigma] exists (weak);
+    /// - nu_0 = d + 2, the smallest integer for which `E[Sigma]` exists (weak);
     /// - Psi_0 = diag(v) / 16 with v the weighted per-coordinate data variance, i.e.
-    ///   E[Sigma] = Psi_0 / (nu_0 - d - 1): a priori a cluster's standard deviation is a
+    ///   `E[Sigma] = Psi_0 / (nu_0 - d - 1)`: a priori a cluster's standard deviation is a
     ///   quarter of the data's in each coordinate. A coordinate of zero variance gets
     ///   the variance 1e-12 (1 + mean^2) so that the prior stays proper.
     pub fn from_data(data: &[f64], d: usize, weights: Option<&[f64]>) -> Result<Self> {

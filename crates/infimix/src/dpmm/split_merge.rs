@@ -5,7 +5,7 @@
 //! points of their clusters. The launch state puts i in cluster A, j in cluster B
 //! and each point of S with the nearer of x_i and x_j (Jain and Neal draw this
 //! split at random; any rule that depends only on i, j and S keeps the moves
-//! reversible, see [`launch`]), then runs `intermediate_scans` restricted Gibbs
+//! reversible, see `launch`), then runs `intermediate_scans` restricted Gibbs
 //! scans (each point of S reseated between A and B only, by the collapsed
 //! conditional).
 //!
