@@ -332,7 +332,7 @@ enum FitInfo {
     },
     Vi {
         clusters: usize,
-        /// E[alpha] under q at the end.
+        /// `E[alpha]` under q at the end.
         alpha: f64,
         elbo: f64,
         converged: bool,

@@ -10,7 +10,7 @@
 
 use rand::{Rng, RngExt};
 
-/// Multiplicities m_i >= 0 with sum m_i = `m`, E[m_i] = m p_i, and
+/// Multiplicities m_i >= 0 with sum m_i = `m`, `E[m_i] = m p_i`, and
 /// |m_i - m p_i| < 1 (systematic resampling: one uniform offset u, then the
 /// points u + j for j = 0..m-1 on the cumulative weights scaled to m).
 ///
