@@ -197,6 +197,13 @@ fn impossible_convergence_settings_are_explained() {
             },
             "explore_min_ess",
         ),
+        (
+            DpRepsParams {
+                neighbour_fraction: 1.5,
+                ..DpRepsParams::default()
+            },
+            "neighbour_fraction",
+        ),
     ];
     for (params, name) in bad {
         let err = DpReps::new(params, bounds.clone()).unwrap_err().to_string();
