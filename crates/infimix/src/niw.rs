@@ -578,7 +578,16 @@ pub struct ClusterCache {
     /// ln (W_k - 1): the Chinese-restaurant term of a unit-weight member once it
     /// has left (NaN when W_k <= 1).
     pub ln_weight_less_one: f64,
+    /// For a member of integer weight w = 2, 3, ..., `JOIN_CACHE + 1` (the
+    /// multiplicities of resampled particles): the terms of
+    /// [`log_join`](Self::log_join) that do not depend on the point, filled on
+    /// first use after each change (NaN until then), so that a sweep computes
+    /// its 2 d + 2 ln Gamma once per cluster and weight instead of once per point.
+    join: [(f64, f64); JOIN_CACHE],
 }
+
+/// The integer weights 2..=JOIN_CACHE + 1 whose join constants are cached.
+const JOIN_CACHE: usize = 8;
 
 impl ClusterCache {
     /// An empty cluster: its posterior is the prior.
@@ -603,6 +612,7 @@ impl ClusterCache {
             loo_ratio: f64::NAN,
             ln_weight: f64::NEG_INFINITY,
             ln_weight_less_one: f64::NAN,
+            join: [(f64::NAN, f64::NAN); JOIN_CACHE],
         };
         c.recompute_gammas();
         c.refresh_constants();
@@ -711,6 +721,7 @@ impl ClusterCache {
     }
 
     fn refresh_constants(&mut self) {
+        self.join = [(f64::NAN, f64::NAN); JOIN_CACHE];
         crate::linalg::invert_lower_packed(&self.chol, self.d, &mut self.inv_l);
         let d = self.d as f64;
         let k = self.kappa_n;
@@ -935,6 +946,33 @@ impl ClusterCache {
             - (w / 2.0) * self.log_det_psi_n
             + (d / 2.0) * (k / (k + w)).ln()
             - ((self.nu_n + w) / 2.0) * (k * w * q / (k + w)).ln_1p()
+    }
+
+    /// The log probability (up to the normaliser) of a point x of weight w
+    /// joining this cluster: the Chinese-restaurant term ln Gamma(W_k + w) -
+    /// ln Gamma(W_k) plus [`log_marginal_gain`](Self::log_marginal_gain), with
+    /// the same operations in the same order (so the same bits). For integer
+    /// weights 2..=9 the terms without x are cached until the cluster changes.
+    #[inline]
+    pub fn log_join(&mut self, x: &[f64], w: f64, diff: &mut [f64], work: &mut [f64]) -> f64 {
+        let slot = w as usize;
+        if !(w.fract() == 0.0 && (2..JOIN_CACHE + 2).contains(&slot)) {
+            return ln_gamma(self.weight + w) - self.ln_gamma_weight()
+                + self.log_marginal_gain(x, w, diff, work);
+        }
+        let d = self.d as f64;
+        let k = self.kappa_n;
+        if self.join[slot - 2].0.is_nan() {
+            let crp = ln_gamma(self.weight + w) - self.ln_gamma_weight();
+            let gain = -(d * w / 2.0) * LN_PI + ln_mv_gamma(self.d, (self.nu_n + w) / 2.0)
+                - ln_mv_gamma(self.d, self.nu_n / 2.0)
+                - (w / 2.0) * self.log_det_psi_n
+                + (d / 2.0) * (k / (k + w)).ln();
+            self.join[slot - 2] = (crp, gain);
+        }
+        let (crp, gain) = self.join[slot - 2];
+        let q = self.quad(x, diff, work);
+        crp + (gain - ((self.nu_n + w) / 2.0) * (k * w * q / (k + w)).ln_1p())
     }
 
     /// ln Gamma(W_k), for the Chinese-restaurant term of a non-unit weight
@@ -1242,6 +1280,39 @@ mod tests {
             c.log_marginal(&p),
             p.log_marginal_likelihood(&sx).unwrap(),
             epsilon = 1e-11
+        );
+    }
+
+    #[test]
+    fn cached_join_terms_give_the_same_bits_and_follow_changes() {
+        // log_join must be exactly the sum it replaces, for cached (integer 2..=9)
+        // and uncached weights, and its cache must be dropped when the cluster
+        // changes (a stale constant would be off by the new point's terms).
+        let p = prior2();
+        let x = pts();
+        let mut c = ClusterCache::empty(&p);
+        let (mut a, mut b) = ([0.0; 2], [0.0; 2]);
+        let direct = |c: &ClusterCache, y: &[f64], w: f64, a: &mut [f64], b: &mut [f64]| {
+            ln_gamma(c.weight + w) - c.ln_gamma_weight() + c.log_marginal_gain(y, w, a, b)
+        };
+        for i in 0..4 {
+            for w in [2.0, 3.0, 2.5, 9.0, 10.0, 17.0] {
+                for y in [&x[8..10], &x[0..2]] {
+                    let want = direct(&c, y, w, &mut a, &mut b);
+                    let got = c.log_join(y, w, &mut a, &mut b);
+                    assert_eq!(got.to_bits(), want.to_bits(), "point {i}, w {w}");
+                    // The second call reads the cache.
+                    let again = c.log_join(y, w, &mut a, &mut b);
+                    assert_eq!(again.to_bits(), want.to_bits(), "point {i}, w {w}");
+                }
+            }
+            c.add(&x[i * 2..i * 2 + 2], 3.0, &mut a, &mut b);
+        }
+        c.remove(&x[0..2], 3.0, &p, &mut a, &mut b);
+        let want = direct(&c, &x[8..10], 2.0, &mut a, &mut b);
+        assert_eq!(
+            c.log_join(&x[8..10], 2.0, &mut a, &mut b).to_bits(),
+            want.to_bits()
         );
     }
 

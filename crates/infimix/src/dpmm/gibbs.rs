@@ -492,8 +492,12 @@ impl GibbsSampler {
         for idx in 0..self.occupied.len() {
             let k = self.occupied[idx];
             let x = &self.data[i * d..(i + 1) * d];
-            let lp = self.ln_crp_join(k, w)
-                + self.slots[k].log_marginal_gain(x, w, &mut self.diff, &mut self.work);
+            let lp = if w != 1.0 && matches!(self.params.weighting, Weighting::Full) {
+                self.slots[k].log_join(x, w, &mut self.diff, &mut self.work)
+            } else {
+                self.ln_crp_join(k, w)
+                    + self.slots[k].log_marginal_gain(x, w, &mut self.diff, &mut self.work)
+            };
             self.logp.push(lp);
         }
         self.logp.push(self.alpha.ln() + self.new_table[i]);
@@ -546,7 +550,7 @@ impl GibbsSampler {
                 own_pos = pos;
                 own_lp
             } else {
-                let c = &self.slots[k];
+                let c = &mut self.slots[k];
                 if w == 1.0 {
                     c.ln_weight
                         + c.log_predictive_above(
@@ -556,8 +560,7 @@ impl GibbsSampler {
                             &mut self.work,
                         )
                 } else {
-                    ln_gamma(c.weight + w) - c.ln_gamma_weight()
-                        + c.log_marginal_gain(x, w, &mut self.diff, &mut self.work)
+                    c.log_join(x, w, &mut self.diff, &mut self.work)
                 }
             };
             floor = floor.max(lp - UNDERFLOW);

@@ -130,11 +130,14 @@ impl Restricted {
     }
 }
 
-fn ln_crp_join(c: &ClusterCache, w: f64) -> f64 {
+/// ln Gamma(W_c + w) - ln Gamma(W_c) + ln m(x | c) (ln W_c + ln m(x | c) for w = 1):
+/// the conditional of x of weight w joining c ([`ClusterCache::log_join`], with
+/// its cached constants, for w != 1).
+fn ln_join(c: &mut ClusterCache, x: &[f64], w: f64, diff: &mut [f64], work: &mut [f64]) -> f64 {
     if w == 1.0 {
-        c.ln_weight
+        c.ln_weight + c.log_marginal_gain(x, w, diff, work)
     } else {
-        ln_gamma(c.weight + w) - c.ln_gamma_weight()
+        c.log_join(x, w, diff, work)
     }
 }
 
@@ -169,14 +172,10 @@ fn restricted_scan<R: Rng + ?Sized>(
             Some(g) => (own.ln_crp_rejoin(w) + g, false),
             None => {
                 own.remove(x, w, &s.prior, &mut s.diff, &mut s.work);
-                (
-                    ln_crp_join(own, w) + own.log_marginal_gain(x, w, &mut s.diff, &mut s.work),
-                    true,
-                )
+                (ln_join(own, x, w, &mut s.diff, &mut s.work), true)
             }
         };
-        let l_other =
-            ln_crp_join(other, w) + other.log_marginal_gain(x, w, &mut s.diff, &mut s.work);
+        let l_other = ln_join(other, x, w, &mut s.diff, &mut s.work);
         let (la, lb) = if was_a {
             (l_own, l_other)
         } else {
