@@ -204,6 +204,13 @@ fn impossible_convergence_settings_are_explained() {
             },
             "neighbour_fraction",
         ),
+        (
+            DpRepsParams {
+                difference_fraction: f64::NAN,
+                ..DpRepsParams::default()
+            },
+            "difference_fraction",
+        ),
     ];
     for (params, name) in bad {
         let err = DpReps::new(params, bounds.clone()).unwrap_err().to_string();
@@ -287,6 +294,36 @@ fn exploring_around_found_solutions_finds_the_small_basins() {
     assert!(with.iter().all(|&k| k >= 33), "{with:?}");
     assert!(
         with.iter().sum::<usize>() >= without.iter().sum::<usize>() + 10,
+        "{with:?} against {without:?}"
+    );
+}
+
+/// CEC 2013 problem 8 (Shubert, 3-D): 81 global optima on a lattice (each
+/// coordinate one of six values), each in a basin of about 1e-5 of the box,
+/// among hundreds of local optima. Difference proposals (a found optimum plus
+/// the step between two found neighbours) land on the unfound lattice points;
+/// shells around the found optima and uniform samples hit such a basin only in
+/// proportion to its volume. At 200 000 evaluations (half the CEC budget),
+/// seeds 0 and 1: 81 and 80 of the 81 with them, 60 and 59 without.
+#[test]
+fn difference_proposals_complete_a_lattice_of_optima() {
+    let p = infimix::problems::cec2013::Cec2013::new(8, None).unwrap();
+    let found = |difference_fraction: f64, seed: u64| {
+        let params = DpRepsParams {
+            seed,
+            difference_fraction,
+            ..DpRepsParams::default()
+        };
+        let mut a = DpReps::new(params, p.bounds().clone()).unwrap();
+        run(&mut a, &p, 200_000);
+        let pts: Vec<Vec<f64>> = a.solutions().into_iter().map(|s| s.x).collect();
+        p.count_global_optima(&pts, 1e-4).unwrap()
+    };
+    let with: Vec<usize> = (0..2).map(|s| found(0.5, s)).collect();
+    let without: Vec<usize> = (0..2).map(|s| found(0.0, s)).collect();
+    assert!(with.iter().all(|&k| k >= 78), "{with:?}");
+    assert!(
+        with.iter().sum::<usize>() >= without.iter().sum::<usize>() + 15,
         "{with:?} against {without:?}"
     );
 }

@@ -11,8 +11,9 @@
 //!    N(mu_k, Sigma_k) inside the box (the gating is uniform over the live
 //!    sub-policies, so that no mode is starved). When no sub-policy is alive, an
 //!    exploration batch of `explore_samples` points is drawn uniformly in the box
-//!    (half of it around the found solutions, at their spacing, once 2 d are
-//!    archived: `neighbour_fraction`).
+//!    (half of it around the found solutions once 2 d are archived,
+//!    `neighbour_fraction`: at their spacing, and, for half of those, at a found
+//!    solution plus the step between two found neighbours, `difference_fraction`).
 //! 2. **REPS per sub-policy** (thesis 3.1): the dual is solved on each
 //!    sub-policy's own samples, with its own eta_k and KL bound epsilon, giving
 //!    weights p_i ∝ exp(R_i / eta_k).
@@ -57,7 +58,7 @@ use crate::search::ask_tell::{
     AskTell, ComponentView, IterationDiagnostics, Solution, StopReason, check_rewards,
 };
 use crate::search::gaussian::GaussianSearch;
-use crate::search::reps::{RepsSolution, solve_reps, weighted_gaussian_fit};
+use crate::search::reps::{RepsDual, RepsSolution, solve_reps, weighted_gaussian_fit};
 use crate::search::resample::systematic;
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
@@ -91,7 +92,10 @@ pub struct DpRepsParams {
     pub samples_per_component: Option<usize>,
     /// Size of an exploration batch. Default `max(200, 100 d)`.
     pub explore_samples: Option<usize>,
-    /// Gibbs sweeps of each sub-policy's DP refit. Default 10.
+    /// Gibbs sweeps of each sub-policy's DP refit. Default 5 (its particles are
+    /// at most `samples_per_component` points, which split-merge separates in a
+    /// move or two; 10 found the same optima on CEC 2013 problems 6 to 20 in 5
+    /// runs, in 1.1 to 1.3 times the run time).
     pub gibbs_sweeps: usize,
     /// Gibbs sweeps of an exploration batch's DP fit. Default 30.
     pub explore_sweeps: usize,
@@ -163,6 +167,19 @@ pub struct DpRepsParams {
     /// of 10^4: peak ratio 0.80 -> 0.99 in 5 runs; problems with fewer than 2 d
     /// optima never use it). 0 disables it.
     pub neighbour_fraction: f64,
+    /// The fraction of the neighbour samples (`neighbour_fraction`) that are
+    /// difference proposals `a + (b - c)`: a and c random good archived
+    /// solutions and b one of c's d nearest good neighbours, so that the step
+    /// from a found optimum to its neighbour is repeated from another (the
+    /// mutation of differential evolution, Storn and Price 1997, with F = 1 and
+    /// the difference taken between neighbours). Optima that repeat with a
+    /// translation (a periodic landscape, a lattice of basins) are proposed at
+    /// their places, where a shell around a found optimum hits a small basin
+    /// only in proportion to its volume. Default 0.5 (on CEC 2013 problem 8,
+    /// Shubert 3-D, whose 81 global optima have basins of about 1e-5 of the box
+    /// among hundreds of local optima: 380 -> 405 of 405 optima in 5 runs, 809
+    /// of 810 in 10; problem 9 1071 -> 1080 of 1080 in 5 runs). 0 disables them.
+    pub difference_fraction: f64,
     /// Hill-valley tests of a candidate against its nearest found solutions.
     /// Default 3 (three probes each).
     pub hill_valley_references: usize,
@@ -191,7 +208,7 @@ impl Default for DpRepsParams {
             explore_min_ess: 0.25,
             samples_per_component: None,
             explore_samples: None,
-            gibbs_sweeps: 10,
+            gibbs_sweeps: 5,
             explore_sweeps: 30,
             explore_prior_scale: 1.0,
             concentration: Concentration::default(),
@@ -208,6 +225,7 @@ impl Default for DpRepsParams {
             max_resamples: 20,
             taboo_fraction: 0.0,
             neighbour_fraction: 0.5,
+            difference_fraction: 0.5,
             hill_valley_references: 3,
             explore_anchors: 8,
             explore_doublings: 5,
@@ -257,6 +275,11 @@ impl DpRepsParams {
         if !(self.neighbour_fraction >= 0.0 && self.neighbour_fraction <= 1.0) {
             return Err(Error::param(
                 "dp-reps: neighbour_fraction must be in [0, 1]",
+            ));
+        }
+        if !(self.difference_fraction >= 0.0 && self.difference_fraction <= 1.0) {
+            return Err(Error::param(
+                "dp-reps: difference_fraction must be in [0, 1] (a fraction of the neighbour samples)",
             ));
         }
         if !(self.taboo_fraction >= 0.0 && self.taboo_fraction < 1.0) {
@@ -327,6 +350,17 @@ struct Component {
     /// another distribution and may be a few close samples.
     #[serde(default)]
     spread: Option<f64>,
+}
+
+/// A good archived solution around which explorations sample.
+#[derive(Debug, Clone)]
+struct Centre {
+    x: Vec<f64>,
+    /// The distance to its d-th nearest good neighbour (the spacing of the
+    /// basins around it).
+    r: f64,
+    /// Its d nearest good neighbours (indices into the centres), nearest first.
+    nearest: Vec<usize>,
 }
 
 /// What a part of the batch is for.
@@ -736,33 +770,14 @@ impl DpReps {
         Ok(out)
     }
 
-    /// The exploration batch's REPS weights: the KL bound `explore_epsilon`, lowered
-    /// (by bisection on ln epsilon, 40 steps) when its effective sample size is
-    /// below `explore_min_ess` times `explore_samples`, so that heavy-tailed rewards still
-    /// leave particles in several basins.
+    /// The exploration batch's REPS weights: the KL bound `explore_epsilon`,
+    /// lowered when its effective sample size is below `explore_min_ess` times
+    /// `explore_samples` until it reaches that floor, so that heavy-tailed
+    /// rewards still leave particles in several basins.
     fn explore_weights(&self, rewards: &[f64]) -> Result<RepsSolution> {
-        let sol = solve_reps(rewards, self.params.explore_epsilon)?;
         let target =
             self.params.explore_min_ess * self.params.explore_size(self.bounds.dim()) as f64;
-        if sol.ess >= target {
-            return Ok(sol);
-        }
-        let (mut lo, mut hi) = ((1e-6f64).ln(), self.params.explore_epsilon.ln());
-        let mut best = solve_reps(rewards, lo.exp())?;
-        if best.ess < target {
-            return Ok(best);
-        }
-        for _ in 0..40 {
-            let mid = 0.5 * (lo + hi);
-            let s = solve_reps(rewards, mid.exp())?;
-            if s.ess >= target {
-                lo = mid;
-                best = s;
-            } else {
-                hi = mid;
-            }
-        }
-        Ok(best)
+        RepsDual::new(rewards)?.solve_with_min_ess(self.params.explore_epsilon, target)
     }
 
     /// A candidate sub-policy centred on an anchor sample `x`: the cluster's
@@ -848,40 +863,44 @@ impl DpReps {
     }
 
     /// The good archived solutions (within `report_tolerance` of the best), each
-    /// with the distance r to its d-th nearest good neighbour (the spacing of the
-    /// basins around it), when there are at least 2 d of them.
-    fn neighbour_centres(&self) -> Vec<(Vec<f64>, f64)> {
+    /// with its d nearest good neighbours, when there are at least 2 d of them.
+    fn neighbour_centres(&self) -> Vec<Centre> {
         let good = self.good_archived();
-        if good.len() < 2 * self.bounds.dim() {
+        let d = self.bounds.dim();
+        if good.len() < 2 * d {
             return Vec::new();
         }
         good.iter()
             .enumerate()
             .map(|(i, a)| {
-                let mut ds: Vec<f64> = good
+                let mut ds: Vec<(f64, usize)> = good
                     .iter()
                     .enumerate()
                     .filter(|(j, _)| *j != i)
-                    .map(|(_, b)| dist(&a.x, &b.x))
+                    .map(|(j, b)| (dist(&a.x, &b.x), j))
                     .collect();
-                ds.sort_by(f64::total_cmp);
-                let r = ds[(a.x.len() - 1).min(ds.len() - 1)];
-                (a.x.clone(), r)
+                ds.sort_by(|p, q| p.0.total_cmp(&q.0));
+                ds.truncate(d);
+                Centre {
+                    x: a.x.clone(),
+                    r: ds[ds.len() - 1].0,
+                    nearest: ds.into_iter().map(|(_, j)| j).collect(),
+                }
             })
             .collect()
     }
 
     /// One point around a found solution (see `neighbour_fraction`), inside the
     /// box (redrawn up to `max_resamples` times, then clamped).
-    fn neighbour_sample(&self, centre: &(Vec<f64>, f64), rng: &mut ChaCha8Rng) -> Vec<f64> {
-        let (c, r) = centre;
+    fn neighbour_sample(&self, centre: &Centre, rng: &mut ChaCha8Rng) -> Vec<f64> {
+        let c = &centre.x;
         let mut x = c.clone();
         for _ in 0..=self.params.max_resamples {
             let z: Vec<f64> = (0..c.len())
                 .map(|_| rand_distr::StandardNormal.sample(rng))
                 .collect();
             let norm = z.iter().map(|v| v * v).sum::<f64>().sqrt().max(1e-300);
-            let rho = r * (0.5 + 1.5 * rng.random::<f64>());
+            let rho = centre.r * (0.5 + 1.5 * rng.random::<f64>());
             for j in 0..c.len() {
                 x[j] = c[j] + rho * z[j] / norm;
             }
@@ -891,6 +910,29 @@ impl DpReps {
         }
         self.bounds.clamp(&mut x);
         x
+    }
+
+    /// A difference proposal (see `difference_fraction`): `a + (b - c)` for
+    /// random found solutions a and c and b one of c's d nearest, the step from
+    /// c to b repeated at a. A proposal outside the box or within a quarter of
+    /// the step of a found solution is redrawn (up to `max_resamples` times,
+    /// then a neighbour sample is drawn instead).
+    fn difference_sample(&self, centres: &[Centre], rng: &mut ChaCha8Rng) -> Vec<f64> {
+        let n = centres.len();
+        let mut x = vec![0.0; self.bounds.dim()];
+        for _ in 0..=self.params.max_resamples {
+            let a = &centres[rng.random_range(0..n)].x;
+            let c = &centres[rng.random_range(0..n)];
+            let b = &centres[c.nearest[rng.random_range(0..c.nearest.len())]].x;
+            for j in 0..x.len() {
+                x[j] = a[j] + (b[j] - c.x[j]);
+            }
+            let step = dist(b, &c.x);
+            if self.bounds.contains(&x) && centres.iter().all(|y| dist(&y.x, &x) > 0.25 * step) {
+                return x;
+            }
+        }
+        self.neighbour_sample(&centres[rng.random_range(0..n)], rng)
     }
 
     fn archive_insert(archive: &mut Vec<Solution>, x: Vec<f64>, reward: f64, radius: f64) {
@@ -1111,9 +1153,15 @@ impl AskTell for DpReps {
             } else {
                 (self.params.neighbour_fraction * n as f64).round() as usize
             };
-            for _ in 0..around {
-                let c = &centres[rng.random_range(0..centres.len())];
-                points.push(self.neighbour_sample(c, &mut rng));
+            // The first `differences` of them are difference proposals.
+            let differences = (self.params.difference_fraction * around as f64).round() as usize;
+            for i in 0..around {
+                if i < differences {
+                    points.push(self.difference_sample(&centres, &mut rng));
+                } else {
+                    let c = &centres[rng.random_range(0..centres.len())];
+                    points.push(self.neighbour_sample(c, &mut rng));
+                }
             }
             let mut drawn = around;
             let mut tries = 0;

@@ -85,6 +85,9 @@ pub const MAX_DUAL_ITERATIONS: usize = 200;
 /// reward gap that is representable relative to the range still matters.
 const S_MIN: f64 = -700.0;
 const S_MAX: f64 = 700.0;
+/// Bisection steps of [`RepsDual::solve_with_min_ess`] on `s = ln eta_n`: from
+/// a bracket of width at most 1400 to about 1e-12.
+const ESS_BISECTIONS: usize = 50;
 
 /// How the dual was solved.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -398,6 +401,49 @@ impl RepsDual {
         )))
     }
 
+    /// The effective sample size `(sum_i w_i)^2 / sum_i w_i^2` of the weights
+    /// `w_i = exp(r_i / eta_n)` at `eta_n = exp(s)`; it grows with `s`.
+    fn ess_at(&self, s: f64) -> f64 {
+        let beta = (-s).exp();
+        let (mut sum_w, mut sum_w2) = (0.0, 0.0);
+        for &ri in &self.r {
+            let w = (beta * ri).exp();
+            sum_w += w;
+            sum_w2 += w * w;
+        }
+        sum_w * sum_w / sum_w2
+    }
+
+    /// [`RepsDual::solve`] with a floor on the effective sample size: when the
+    /// KL bound `epsilon` leaves an ESS below `min_ess`, the temperature is
+    /// raised (the KL bound lowered) until the ESS is `min_ess`, by bisection
+    /// on `ln eta` (the ESS grows with eta: `d ln ESS / d(1/eta) = 2 (E_p[R] -
+    /// E_{p^2}[R]) <= 0`, with `p^2` the weights squared and renormalised). A
+    /// floor above `N` is taken as `N`.
+    pub fn solve_with_min_ess(&self, epsilon: f64, min_ess: f64) -> Result<RepsSolution> {
+        let sol = self.solve(epsilon)?;
+        if sol.ess >= min_ess {
+            return Ok(sol);
+        }
+        let target = min_ess.min(self.r.len() as f64);
+        // ess_at(lo) < target <= ess_at(hi).
+        let mut lo = if sol.eta > 0.0 {
+            self.s_of(sol.eta)
+        } else {
+            S_MIN
+        };
+        let mut hi = S_MAX;
+        for _ in 0..ESS_BISECTIONS {
+            let mid = 0.5 * (lo + hi);
+            if self.ess_at(mid) >= target {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        Ok(self.solution_at(hi, ESS_BISECTIONS))
+    }
+
     fn solution_at(&self, s: f64, iterations: usize) -> RepsSolution {
         let (weights, log_weights, kl, ess) = self.weights_at(s);
         RepsSolution {
@@ -592,6 +638,30 @@ pub fn weighted_gaussian_fit(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_ess_floor_lowers_the_kl_bound_until_it_is_met() {
+        // Heavy-tailed rewards: two samples far above the rest take the weight.
+        let mut rewards: Vec<f64> = (0..200).map(|i| (i % 17) as f64 * 0.01).collect();
+        rewards[3] = 50.0;
+        rewards[150] = 49.0;
+        let dual = RepsDual::new(&rewards).unwrap();
+        let plain = dual.solve(1.5).unwrap();
+        assert!(plain.ess < 5.0, "{}", plain.ess);
+        let floored = dual.solve_with_min_ess(1.5, 50.0).unwrap();
+        assert!((floored.ess - 50.0).abs() < 1e-6, "{}", floored.ess);
+        assert!(floored.kl < plain.kl && floored.eta > plain.eta);
+        // It is the temperature whose KL bound the plain solver would give.
+        let same = dual.solve(floored.kl).unwrap();
+        assert!((same.ess - 50.0).abs() < 1e-3, "{}", same.ess);
+        // A floor already met changes nothing; one above N is taken as N.
+        assert_eq!(dual.solve_with_min_ess(1.5, 1.0).unwrap(), plain);
+        let all = dual.solve_with_min_ess(1.5, 500.0).unwrap();
+        assert!((all.ess - 200.0).abs() < 1e-6, "{}", all.ess);
+        // The greedy limit (epsilon beyond ln N / M) is floored too.
+        let greedy = dual.solve_with_min_ess(100.0, 20.0).unwrap();
+        assert!((greedy.ess - 20.0).abs() < 1e-6, "{}", greedy.ess);
+    }
 
     #[test]
     fn derivatives_match_finite_differences() {
