@@ -269,6 +269,19 @@ fn hill_valley_tests_stop_at_the_first_reference_in_the_same_basin() {
     assert_eq!(sols.len(), 1, "{sols:?}");
 }
 
+/// The global optima of CEC 2013 problem `p` that a dp-reps run with `params`
+/// reports at accuracy 1e-4 after `budget` evaluations.
+fn global_optima_found(
+    p: &infimix::problems::cec2013::Cec2013,
+    params: DpRepsParams,
+    budget: usize,
+) -> usize {
+    let mut a = DpReps::new(params, p.bounds().clone()).unwrap();
+    run(&mut a, p, budget);
+    let pts: Vec<Vec<f64>> = a.solutions().into_iter().map(|s| s.x).collect();
+    p.count_global_optima(&pts, 1e-4).unwrap()
+}
+
 /// CEC 2013 problem 7 (Vincent, 2-D): 36 optima whose basins differ in area by
 /// a factor of about 1 600. Uniform exploration hits the small ones rarely;
 /// drawing half of each exploration around the found solutions, at their
@@ -284,10 +297,7 @@ fn exploring_around_found_solutions_finds_the_small_basins() {
             neighbour_fraction,
             ..DpRepsParams::default()
         };
-        let mut a = DpReps::new(params, p.bounds().clone()).unwrap();
-        run(&mut a, &p, 20_000);
-        let pts: Vec<Vec<f64>> = a.solutions().into_iter().map(|s| s.x).collect();
-        p.count_global_optima(&pts, 1e-4).unwrap()
+        global_optima_found(&p, params, 20_000)
     };
     let with: Vec<usize> = (0..4).map(|s| found(0.5, s)).collect();
     let without: Vec<usize> = (0..4).map(|s| found(0.0, s)).collect();
@@ -314,10 +324,7 @@ fn difference_proposals_complete_a_lattice_of_optima() {
             difference_fraction,
             ..DpRepsParams::default()
         };
-        let mut a = DpReps::new(params, p.bounds().clone()).unwrap();
-        run(&mut a, &p, 200_000);
-        let pts: Vec<Vec<f64>> = a.solutions().into_iter().map(|s| s.x).collect();
-        p.count_global_optima(&pts, 1e-4).unwrap()
+        global_optima_found(&p, params, 200_000)
     };
     let with: Vec<usize> = (0..2).map(|s| found(0.5, s)).collect();
     let without: Vec<usize> = (0..2).map(|s| found(0.0, s)).collect();

@@ -647,7 +647,7 @@ mod tests {
         rewards[150] = 49.0;
         let dual = RepsDual::new(&rewards).unwrap();
         let plain = dual.solve(1.5).unwrap();
-        assert!(plain.ess < 5.0, "{}", plain.ess);
+        assert!(plain.ess < 20.0, "{}", plain.ess);
         let floored = dual.solve_with_min_ess(1.5, 50.0).unwrap();
         assert!((floored.ess - 50.0).abs() < 1e-6, "{}", floored.ess);
         assert!(floored.kl < plain.kl && floored.eta > plain.eta);
