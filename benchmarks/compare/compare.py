@@ -222,10 +222,16 @@ def run_nmmso(p, seed):
 
 
 def part_cec_python(args, cache):
+    # With --cec-problems, only those problems are rerun; the others keep their
+    # cached rows (each row records when it was measured and at what load).
+    path = os.path.join(cache, "cec-python.json")
     out = {}
+    if os.path.exists(path):
+        with open(path) as fh:
+            out = json.load(fh)
     for name, runner in (("ipop-cma-es", run_cma), ("nmmso", run_nmmso)):
-        per = {}
-        for p in range(1, 11):
+        per = out.get(name, {})
+        for p in args.cec_problems:
             found, seconds = [], []
             for r in range(args.cec_runs):
                 t = time.perf_counter()
@@ -233,8 +239,11 @@ def part_cec_python(args, cache):
                 seconds.append(time.perf_counter() - t)
                 n_opt = cec_objective_n(p)
                 found.append(count_global_optima(sols, F_STAR[p], n_opt, RADIUS[p], EPSILON))
-            per[p] = {"found": found, "seconds": seconds, "n_optima": cec_objective_n(p)}
-            print(name, p, per[p], flush=True)
+            per[str(p)] = {"found": found, "seconds": seconds, "n_optima": cec_objective_n(p),
+                           "load": load_average()[0],
+                           "date": datetime.datetime.now(datetime.timezone.utc)
+                           .strftime("%Y-%m-%d %H:%M UTC")}
+            print(name, p, per[str(p)], flush=True)
         out[name] = per
     return out
 
@@ -437,6 +446,12 @@ def write_page(args, cache, results):
         lines.append("| mean | | " + " | ".join(
             f"{sum(means[a]) / 10:.3f} | " for a in algos) + " |")
         lines.append("")
+        for a in ("ipop-cma-es", "nmmso"):
+            when = [f"P{p} {cec[a][str(p)]['date']}, load {cec[a][str(p)]['load']:.1f}"
+                    for p in range(1, 11) if a in cec and "date" in cec[a][str(p)]]
+            if when:
+                lines += [f"{a} rows measured (date, 1-minute load average at the end of "
+                          "the problem's runs): " + "; ".join(when) + ".", ""]
     if "overhead" in results:
         o = results["overhead"]
         lines += ["## dp-reps overhead per sample", "",
@@ -462,6 +477,17 @@ def write_page(args, cache, results):
         fh.write("\n".join(lines))
 
 
+def parse_problems(text):
+    """'1-10' or '3,5,6,8' (or a mix) as a sorted list of problem numbers in 1..10."""
+    out = set()
+    for part in text.split(","):
+        lo, _, hi = part.partition("-")
+        out.update(range(int(lo), int(hi or lo) + 1))
+    if not out or not out <= set(range(1, 11)):
+        sys.exit(f"--cec-problems {text!r}: choose problems among 1-10")
+    return sorted(out)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--infimix", default=os.path.join(ROOT, "target", "release", "infimix"))
@@ -472,11 +498,15 @@ def main():
                     + " to run now; the others are read from --cache")
     ap.add_argument("--sizes", default="10000,100000")
     ap.add_argument("--cec-runs", type=int, default=5)
+    ap.add_argument("--cec-problems", default="1-10",
+                    help="the CEC problems the cec-python part reruns (a range or a list, "
+                    "e.g. 3,5,6,8); the others keep their cached rows")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--sklearn-rerun", action="store_true",
                     help="refit scikit-learn even when --cache holds its result for the same data")
     args = ap.parse_args()
     args.sizes = [int(v) for v in args.sizes.split(",")]
+    args.cec_problems = parse_problems(args.cec_problems)
     os.makedirs(args.cache, exist_ok=True)
     # One file per part, so that parts can run at the same time in separate processes.
     results = {}

@@ -68,6 +68,10 @@ use serde::{Deserialize, Serialize};
 /// Where the hill-valley probes lie on the segment between two points.
 const HILL_VALLEY_FRACTIONS: [f64; 3] = [0.25, 0.5, 0.75];
 
+/// The standard deviation of a difference proposal about a + (b - c), as a
+/// fraction of the step |b - c| (spread over the d coordinates).
+const DIFFERENCE_JITTER: f64 = 0.05;
+
 /// Hyperparameters of [`DpReps`]; every one has a default.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -914,7 +918,8 @@ impl DpReps {
 
     /// A difference proposal (see `difference_fraction`): `a + (b - c)` for
     /// random found solutions a and c and b one of c's d nearest, the step from
-    /// c to b repeated at a. A proposal outside the box or within a quarter of
+    /// c to b repeated at a, plus a normal jitter of `DIFFERENCE_JITTER` times
+    /// the step. A proposal outside the box or within a quarter of
     /// the step of a found solution is redrawn (up to `max_resamples` times,
     /// then a neighbour sample is drawn instead).
     fn difference_sample(&self, centres: &[Centre], rng: &mut ChaCha8Rng) -> Vec<f64> {
@@ -924,10 +929,14 @@ impl DpReps {
             let a = &centres[rng.random_range(0..n)].x;
             let c = &centres[rng.random_range(0..n)];
             let b = &centres[c.nearest[rng.random_range(0..c.nearest.len())]].x;
-            for j in 0..x.len() {
-                x[j] = a[j] + (b[j] - c.x[j]);
-            }
             let step = dist(b, &c.x);
+            // Jittered, so that the few distinct proposals of a small archive are
+            // not many copies of one point (which no DP cluster can be fitted to).
+            let jitter = DIFFERENCE_JITTER * step / (x.len() as f64).sqrt();
+            for j in 0..x.len() {
+                let z: f64 = rand_distr::StandardNormal.sample(rng);
+                x[j] = a[j] + (b[j] - c.x[j]) + jitter * z;
+            }
             if self.bounds.contains(&x) && centres.iter().all(|y| dist(&y.x, &x) > 0.25 * step) {
                 return x;
             }
