@@ -1326,6 +1326,36 @@ mod tests {
         assert_eq!(a.archive[0].reward, 0.0);
     }
 
+    /// Two found optima 0.4 apart in [0, 1] (CEC 2013 problem 2, seed 3, after
+    /// its first explorations) leave one valid difference: 0.5 - 0.4 = 0.1. The
+    /// proposals must lie about it, a few hundredths apart, not be copies of one
+    /// point, which no DP cluster can be fitted to (that run then found 2 of 5).
+    #[test]
+    fn difference_proposals_of_a_small_archive_are_distinct_points_about_the_step() {
+        let bounds = Bounds::new(vec![0.0], vec![1.0]).unwrap();
+        let mut a = DpReps::new(DpRepsParams::default(), bounds).unwrap();
+        for x in [0.5, 0.9] {
+            a.archive.push(Solution {
+                x: vec![x],
+                reward: 1.0,
+                weight: 0.0,
+            });
+        }
+        let centres = a.neighbour_centres();
+        assert_eq!(centres.len(), 2);
+        let mut rng = a.rng(0);
+        let xs: Vec<f64> = (0..50)
+            .map(|_| a.difference_sample(&centres, &mut rng)[0])
+            .collect();
+        assert!(xs.iter().all(|x| (x - 0.1).abs() < 0.1), "{xs:?}");
+        let mut sorted = xs.clone();
+        sorted.sort_by(f64::total_cmp);
+        sorted.dedup();
+        assert_eq!(sorted.len(), xs.len(), "{xs:?}");
+        let sd = (xs.iter().map(|x| (x - 0.1).powi(2)).sum::<f64>() / 50.0).sqrt();
+        assert!(sd > 0.01 && sd < 0.04, "{sd}");
+    }
+
     #[test]
     fn an_archived_local_optimum_does_not_stop_a_sub_policy() {
         // The archived point is 10 below the sub-policy's rewards: a local optimum
