@@ -131,7 +131,7 @@ def part_cluster(args, cache):
 
     rows = []
     for n in args.sizes:
-        for d in (2, 8):
+        for d in args.dims:
             k = 10
             path = os.path.join(cache, f"data-{n}-{d}.csv")
             base = [args.infimix, "bench", "cluster", "--n", str(n), "--d", str(d),
@@ -497,6 +497,8 @@ def main():
                     help="comma-separated subset of " + ",".join(PARTS)
                     + " to run now; the others are read from --cache")
     ap.add_argument("--sizes", default="10000,100000")
+    ap.add_argument("--dims", default="2,8",
+                    help="the dimensions of the cluster part (comma-separated)")
     ap.add_argument("--cec-runs", type=int, default=5)
     ap.add_argument("--cec-problems", default="1-10",
                     help="the CEC problems the cec-python part reruns (a range or a list, "
@@ -506,6 +508,7 @@ def main():
                     help="refit scikit-learn even when --cache holds its result for the same data")
     args = ap.parse_args()
     args.sizes = [int(v) for v in args.sizes.split(",")]
+    args.dims = [int(v) for v in args.dims.split(",")]
     args.cec_problems = parse_problems(args.cec_problems)
     os.makedirs(args.cache, exist_ok=True)
     # One file per part, so that parts can run at the same time in separate processes.
