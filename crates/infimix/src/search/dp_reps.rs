@@ -181,8 +181,8 @@ pub struct DpRepsParams {
     /// their places, where a shell around a found optimum hits a small basin
     /// only in proportion to its volume. Default 0.5 (on CEC 2013 problem 8,
     /// Shubert 3-D, whose 81 global optima have basins of about 1e-5 of the box
-    /// among hundreds of local optima: 380 -> 405 of 405 optima in 5 runs, 809
-    /// of 810 in 10; problem 9 1071 -> 1080 of 1080 in 5 runs). 0 disables them.
+    /// among hundreds of local optima, peak ratio over 50 runs 0.924 -> 0.952,
+    /// and on problem 9 0.988 -> 0.998; docs/cec2013.md). 0 disables them.
     pub difference_fraction: f64,
     /// Hill-valley tests of a candidate against its nearest found solutions.
     /// Default 3 (three probes each).
