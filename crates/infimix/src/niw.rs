@@ -33,7 +33,7 @@
 
 use crate::error::{Error, Result, check_finite};
 use crate::linalg::{Cholesky, forward_solve_sq_norm, log_det_from_factor};
-use crate::special::{LN_PI, ln_gamma, ln_mv_gamma};
+use crate::special::{LN_PI, ln_1p_lower, ln_gamma, ln_mv_gamma};
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
@@ -568,6 +568,12 @@ pub struct ClusterCache {
     pred_ratio: f64,
     /// (nu_n + 1) / 2, the power of the predictive.
     pred_power: f64,
+    /// pred_const and ln W_k + pred_const, each raised by 1e-12 of the magnitudes
+    /// (+inf when not finite): the constants of the upper bounds
+    /// [`log_predictive_upper`](Self::log_predictive_upper) and
+    /// [`log_join_unit_upper`](Self::log_join_unit_upper).
+    pred_upper: f64,
+    join_unit_upper: f64,
     /// Constant of the leave-one-out gain of a unit-weight member (see
     /// [`log_marginal_loss`](Self::log_marginal_loss)); NaN when it does not exist.
     loo_const: f64,
@@ -589,6 +595,11 @@ pub struct ClusterCache {
 /// The integer weights 2..=JOIN_CACHE + 1 whose join constants are cached.
 const JOIN_CACHE: usize = 8;
 
+/// The relative slack of the upper bounds of the predictive: the computed value
+/// is within a few ulps (about 1e-15 of the magnitudes of its terms) of the exact
+/// one, so raising the bound by 1e-12 of them keeps it above.
+const UPPER_SLACK: f64 = 1e-12;
+
 impl ClusterCache {
     /// An empty cluster: its posterior is the prior.
     pub fn empty(prior: &NiwPrior) -> Self {
@@ -608,6 +619,8 @@ impl ClusterCache {
             pred_const: 0.0,
             pred_ratio: 0.0,
             pred_power: 0.0,
+            pred_upper: f64::INFINITY,
+            join_unit_upper: f64::INFINITY,
             loo_const: f64::NAN,
             loo_ratio: f64::NAN,
             ln_weight: f64::NEG_INFINITY,
@@ -733,6 +746,18 @@ impl ClusterCache {
         self.pred_ratio = k / (k + 1.0);
         self.pred_power = 0.5 * (self.nu_n + 1.0);
         self.ln_weight = self.weight.ln();
+        let raised = |c: f64, magnitude: f64| {
+            if c.is_finite() {
+                c + UPPER_SLACK * magnitude
+            } else {
+                f64::INFINITY
+            }
+        };
+        self.pred_upper = raised(self.pred_const, self.pred_const.abs());
+        self.join_unit_upper = raised(
+            self.ln_weight + self.pred_const,
+            self.ln_weight.abs() + self.pred_const.abs(),
+        );
         // Leave-one-out constants (see `log_marginal_loss`): they need a member to
         // leave (W_k > 1, kappa_n > 1) and ln Gamma((nu_n - d) / 2) (nu_n > d).
         if self.count >= 2 && self.weight > 1.0 && k > 1.0 && self.lg[3].is_finite() {
@@ -787,8 +812,10 @@ impl ClusterCache {
     }
 
     /// (x - mu_n)^T Psi_n^{-1} (x - mu_n), with `diff` and `work` of length d.
-    #[inline]
-    fn quad(&self, x: &[f64], diff: &mut [f64], _work: &mut [f64]) -> f64 {
+    /// Always inlined: for d <= 2 it is a few multiplications, called for every
+    /// point and cluster of a sweep.
+    #[inline(always)]
+    pub(crate) fn quad(&self, x: &[f64], diff: &mut [f64], _work: &mut [f64]) -> f64 {
         let (mu, m) = (&self.mu_n[..], &self.inv_l[..]);
         match self.d {
             1 => {
@@ -800,41 +827,84 @@ impl ClusterCache {
                 let (y0, y1) = (m[0] * a, m[1] * a + m[2] * b);
                 y0 * y0 + y1 * y1
             }
-            d => {
-                let diff = &mut diff[..d];
-                for ((r, &xj), &mj) in diff.iter_mut().zip(&x[..d]).zip(&mu[..d]) {
-                    *r = xj - mj;
-                }
-                let mut q = 0.0;
-                let mut start = 0;
-                for i in 0..d {
-                    let row = &m[start..start + i + 1];
-                    let y: f64 = row.iter().zip(&diff[..=i]).map(|(a, b)| a * b).sum();
-                    q += y * y;
-                    start += i + 1;
-                }
-                q
-            }
+            _ => self.quad_general(x, diff),
         }
+    }
+
+    /// [`quad`](Self::quad) for any d: the squared norm of L^{-1} (x - mu_n), with
+    /// L^{-1} packed row by row.
+    #[inline(never)]
+    fn quad_general(&self, x: &[f64], diff: &mut [f64]) -> f64 {
+        let (d, mu, m) = (self.d, &self.mu_n[..], &self.inv_l[..]);
+        let diff = &mut diff[..d];
+        for ((r, &xj), &mj) in diff.iter_mut().zip(&x[..d]).zip(&mu[..d]) {
+            *r = xj - mj;
+        }
+        let mut q = 0.0;
+        let mut start = 0;
+        for i in 0..d {
+            let row = &m[start..start + i + 1];
+            let y: f64 = row.iter().zip(&diff[..=i]).map(|(a, b)| a * b).sum();
+            q += y * y;
+            start += i + 1;
+        }
+        q
     }
 
     /// ln p(x | cluster), the Student-t posterior predictive of one point of
     /// weight 1 (Murphy 2012, eq. 4.215). `diff` and `work` are scratch of length d.
     #[inline]
     pub fn log_predictive(&self, x: &[f64], diff: &mut [f64], work: &mut [f64]) -> f64 {
-        let q = self.quad(x, diff, work);
+        self.log_predictive_of_quad(self.quad(x, diff, work))
+    }
+
+    /// [`log_predictive`](Self::log_predictive) from the quadratic form
+    /// q = (x - mu_n)^T Psi_n^{-1} (x - mu_n): with y = kappa_n q / (kappa_n + 1),
+    /// pred_const - ((nu_n + 1) / 2) ln(1 + y).
+    #[inline]
+    pub(crate) fn log_predictive_of_quad(&self, q: f64) -> f64 {
         self.pred_const - self.pred_power * (q * self.pred_ratio).ln_1p()
     }
 
+    /// ln W_k + ln p(x | cluster) for a point of weight 1 from its quadratic
+    /// form: the term of joining this cluster in the collapsed sampler.
+    #[inline]
+    pub(crate) fn log_join_unit(&self, q: f64) -> f64 {
+        self.ln_weight + self.log_predictive_of_quad(q)
+    }
+
+    /// ((nu_n + 1) / 2) times a lower bound of ln(1 + y) ([`ln_1p_lower`]),
+    /// lowered by the relative slack; `None` when 1 + y is not finite.
+    #[inline]
+    fn predictive_drop_lower(&self, q: f64) -> Option<f64> {
+        let ln_lower = ln_1p_lower(q * self.pred_ratio)?;
+        Some(self.pred_power * ln_lower * (1.0 - UPPER_SLACK))
+    }
+
+    /// An upper bound of [`log_predictive_of_quad`](Self::log_predictive_of_quad)
+    /// without a logarithm: at most 0.0597 (nu_n + 1) / 2 above it (plus the
+    /// slack for rounding); +inf when 1 + y is not finite.
+    #[inline]
+    pub(crate) fn log_predictive_upper(&self, q: f64) -> f64 {
+        match self.predictive_drop_lower(q) {
+            Some(drop) => self.pred_upper - drop,
+            None => f64::INFINITY,
+        }
+    }
+
+    /// An upper bound of [`log_join_unit`](Self::log_join_unit), as
+    /// [`log_predictive_upper`](Self::log_predictive_upper) is of the predictive.
+    #[inline]
+    pub(crate) fn log_join_unit_upper(&self, q: f64) -> f64 {
+        match self.predictive_drop_lower(q) {
+            Some(drop) => self.join_unit_upper - drop,
+            None => f64::INFINITY,
+        }
+    }
+
     /// [`log_predictive`](Self::log_predictive) when it is at least `floor`;
-    /// otherwise possibly (not always) `-inf`. With y = kappa_n q / (kappa_n + 1), the
-    /// predictive is pred_const - ((nu_n + 1) / 2) ln(1 + y), and ln(1 + y) is bounded
-    /// below without a logarithm: writing 1 + y = 2^e m with m in [1, 2), the chord of
-    /// the concave ln on [1, 2] gives ln m >= (m - 1) ln 2, so
-    /// ln(1 + y) >= (e + m - 1) ln 2. When the upper bound this gives is below
-    /// `floor` the logarithm is skipped. The sampler passes floor = (largest term
-    /// so far) - 746, where exp underflows to exactly 0, so its draws are
-    /// bit-for-bit those of the unbounded computation.
+    /// otherwise possibly (not always) `-inf`: the logarithm is skipped when
+    /// [`log_predictive_upper`](Self::log_predictive_upper) is below `floor`.
     #[inline]
     pub fn log_predictive_above(
         &self,
@@ -844,17 +914,10 @@ impl ClusterCache {
         work: &mut [f64],
     ) -> f64 {
         let q = self.quad(x, diff, work);
-        let one_plus_y = 1.0 + q * self.pred_ratio;
-        if one_plus_y.is_finite() && one_plus_y >= 1.0 {
-            let bits = one_plus_y.to_bits();
-            let e = ((bits >> 52) & 0x7ff) as i64 - 1023;
-            let m = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
-            let ln_lower = (e as f64 + m - 1.0) * std::f64::consts::LN_2;
-            if self.pred_const - self.pred_power * ln_lower < floor {
-                return f64::NEG_INFINITY;
-            }
+        if self.log_predictive_upper(q) < floor {
+            return f64::NEG_INFINITY;
         }
-        self.pred_const - self.pred_power * (q * self.pred_ratio).ln_1p()
+        self.log_predictive_of_quad(q)
     }
 
     /// ln m(X_k) - ln m(X_k without (x, w)) for a member x of weight w, from the
@@ -1437,6 +1500,38 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn join_unit_upper_bounds_the_term_tightly() {
+        // Clusters of 5 to 2 000 points (nu_n up to about 2 000, where the bound
+        // is loosest in nats), points from the centre to far out.
+        let p = prior2();
+        let x = pts();
+        let (mut a, mut b) = ([0.0; 2], [0.0; 2]);
+        for copies in [1, 10, 400] {
+            let mut c = ClusterCache::empty(&p);
+            for _ in 0..copies {
+                for i in 0..5 {
+                    c.add(&x[i * 2..i * 2 + 2], 1.0, &mut a, &mut b);
+                }
+            }
+            for step in 0..2000 {
+                let r = 1e-4 * 1.01f64.powi(step);
+                let y = [r, 0.3 * r];
+                let q = c.quad(&y, &mut a, &mut b);
+                let (v, hi) = (c.log_join_unit(q), c.log_join_unit_upper(q));
+                assert_eq!(v, c.ln_weight + c.log_predictive(&y, &mut a, &mut b));
+                assert!(hi >= v, "{copies} copies, r = {r:e}: {hi} < {v}");
+                assert!(hi - v <= 0.0597 * c.pred_power + 1e-9 * (1.0 + v.abs()));
+                assert!(c.log_predictive_upper(q) >= c.log_predictive_of_quad(q));
+            }
+        }
+        // An infinite quadratic form (a point at infinity): no bound.
+        let mut c = ClusterCache::empty(&p);
+        c.add(&x[..2], 1.0, &mut a, &mut b);
+        assert!(c.log_join_unit_upper(1.0).is_finite());
+        assert_eq!(c.log_join_unit_upper(f64::INFINITY), f64::INFINITY);
     }
 
     #[test]

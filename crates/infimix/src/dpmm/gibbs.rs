@@ -41,6 +41,7 @@
 //! Split-merge moves ([`super::split_merge`]) and the concentration update
 //! ([`super::concentration`]) run after each label sweep.
 
+use super::categorical::{LazyCategorical, Term, sample_log_categorical};
 use super::concentration::Concentration;
 use super::mixture::Mixture;
 use super::split_merge::{self, SplitMergeParams, SplitMergeStats};
@@ -201,6 +202,11 @@ pub struct GibbsSampler {
     sweeps_done: usize,
     // Scratch.
     logp: Vec<f64>,
+    lazy: LazyCategorical,
+    /// Tests only: draw unit-weight labels from every term computed exactly (the
+    /// reference the lazy draw must match bit for bit).
+    #[cfg(test)]
+    plain_draws: bool,
     pub(crate) diff: Vec<f64>,
     pub(crate) work: Vec<f64>,
     /// Scratch of length d^2 (split-merge's union posterior).
@@ -210,10 +216,6 @@ pub struct GibbsSampler {
 }
 
 pub(crate) const NONE: usize = usize::MAX;
-
-/// exp(-x) is exactly 0 in f64 for x > 745.14: log-probabilities this far below the
-/// largest contribute nothing to a draw.
-pub(crate) const UNDERFLOW: f64 = 746.0;
 
 /// Sweeps of the collapsed sampler between rebuilds of the cluster caches from
 /// their points.
@@ -262,6 +264,9 @@ impl GibbsSampler {
             theta: Vec::new(),
             sweeps_done: 0,
             logp: Vec::new(),
+            lazy: LazyCategorical::default(),
+            #[cfg(test)]
+            plain_draws: false,
             diff,
             work,
             psi_work: vec![0.0; d * d],
@@ -510,19 +515,22 @@ impl GibbsSampler {
     }
 
     /// One collapsed Gibbs step for point i (in a cluster): draws its label from
-    /// the conditional of the module docs given every other label.
+    /// the conditional of the module docs given every other label; `ln_alpha` is
+    /// ln alpha.
     ///
     /// The point's own cluster without it enters through
     /// [`ClusterCache::log_marginal_loss`] (the same number as removing it and
     /// calling `log_marginal_gain`, computed from the current factor), so a point
     /// that stays where it is (most of them, once the chain has mixed) costs no
-    /// rank-one downdate and update; only a move changes the two caches. Terms of
-    /// other clusters that are provably more than 746 nats below the largest so
-    /// far are not computed ([`ClusterCache::log_predictive_above`]): their
-    /// exponentials underflow to exactly 0, so the draw is bit-for-bit that of the
-    /// full computation. Singletons (and the rare case the leave-one-out formula
-    /// is not available) take the plain remove, draw, add path.
-    fn reseat_collapsed<R: Rng + ?Sized>(&mut self, i: usize, rng: &mut R) {
+    /// rank-one downdate and update; only a move changes the two caches. For a
+    /// point of weight 1 the other clusters' terms that are provably negligible
+    /// against the own cluster's or the new table's enter the draw as upper bounds
+    /// ([`ClusterCache::log_join_unit_upper`], no logarithm), and
+    /// [`LazyCategorical`] computes only those that can still change it: the
+    /// draw is bit-for-bit that of the full computation. Singletons (and the rare
+    /// case the leave-one-out formula is not available) take the plain remove,
+    /// draw, add path.
+    fn reseat_collapsed<R: Rng + ?Sized>(&mut self, i: usize, ln_alpha: f64, rng: &mut R) {
         let d = self.d;
         let w = self.label_weight(i);
         let k0 = self.labels[i];
@@ -541,33 +549,71 @@ impl GibbsSampler {
             own.ln_gamma_weight() - ln_gamma(own.weight - w)
         };
         let own_lp = own_crp + own_gain;
-        let new_lp = self.alpha.ln() + self.new_table[i];
-        let mut floor = own_lp.max(new_lp) - UNDERFLOW;
-        self.logp.clear();
+        let new_lp = ln_alpha + self.new_table[i];
         let mut own_pos = usize::MAX;
-        for (pos, &k) in self.occupied.iter().enumerate() {
-            let lp = if k == k0 {
-                own_pos = pos;
-                own_lp
-            } else {
-                let c = &mut self.slots[k];
-                if w == 1.0 {
-                    c.ln_weight
-                        + c.log_predictive_above(
-                            x,
-                            floor - c.ln_weight,
-                            &mut self.diff,
-                            &mut self.work,
-                        )
+        #[cfg(test)]
+        if w == 1.0 && self.plain_draws {
+            self.logp.clear();
+            for (pos, &k) in self.occupied.iter().enumerate() {
+                let c = &self.slots[k];
+                self.logp.push(if k == k0 {
+                    own_pos = pos;
+                    own_lp
                 } else {
-                    c.log_join(x, w, &mut self.diff, &mut self.work)
-                }
-            };
-            floor = floor.max(lp - UNDERFLOW);
-            self.logp.push(lp);
+                    c.log_join_unit(c.quad(x, &mut self.diff, &mut self.work))
+                });
+            }
+            self.logp.push(new_lp);
+            let choice = sample_log_categorical(&mut self.logp, rng);
+            if choice != own_pos {
+                self.remove_point(i);
+                let k = if choice == self.occupied.len() {
+                    self.open_slot()
+                } else {
+                    self.occupied[choice]
+                };
+                self.add_point(i, k);
+            }
+            return;
         }
-        self.logp.push(new_lp);
-        let choice = sample_log_categorical(&mut self.logp, rng);
+        let choice = if w == 1.0 {
+            self.lazy.clear();
+            let cut = LazyCategorical::cut(own_lp.max(new_lp), self.occupied.len() + 1);
+            for (pos, &k) in self.occupied.iter().enumerate() {
+                let term = if k == k0 {
+                    own_pos = pos;
+                    Term::Exact(own_lp)
+                } else {
+                    // ln W_k + ln p(x | cluster k), or a bound of it if that is negligible.
+                    let c = &self.slots[k];
+                    let q = c.quad(x, &mut self.diff, &mut self.work);
+                    let hi = c.log_join_unit_upper(q);
+                    if hi < cut {
+                        Term::Bounded { hi, arg: q }
+                    } else {
+                        Term::Exact(c.log_join_unit(q))
+                    }
+                };
+                self.lazy.push(term);
+            }
+            self.lazy.push(Term::Exact(new_lp));
+            let (slots, occupied) = (&self.slots, &self.occupied);
+            self.lazy
+                .draw(|pos, q| slots[occupied[pos]].log_join_unit(q), rng)
+        } else {
+            self.logp.clear();
+            for (pos, &k) in self.occupied.iter().enumerate() {
+                let lp = if k == k0 {
+                    own_pos = pos;
+                    own_lp
+                } else {
+                    self.slots[k].log_join(x, w, &mut self.diff, &mut self.work)
+                };
+                self.logp.push(lp);
+            }
+            self.logp.push(new_lp);
+            sample_log_categorical(&mut self.logp, rng)
+        };
         if choice == own_pos {
             return;
         }
@@ -617,9 +663,10 @@ impl GibbsSampler {
     pub fn sweep<R: Rng + ?Sized>(&mut self, rng: &mut R) -> Result<SweepStats> {
         match self.params.variant {
             Variant::Collapsed => {
+                let ln_alpha = self.alpha.ln();
                 for idx in 0..self.active_points.len() {
                     let i = self.active_points[idx];
-                    self.reseat_collapsed(i, rng);
+                    self.reseat_collapsed(i, ln_alpha, rng);
                 }
             }
             Variant::Uncollapsed => {
@@ -829,28 +876,6 @@ fn eff_weight(weighting: Weighting, w: f64) -> f64 {
     }
 }
 
-/// Draws an index with probability proportional to exp(logp), max-shifted; the
-/// buffer is overwritten with the unnormalised cumulative weights.
-#[inline]
-pub(crate) fn sample_log_categorical<R: Rng + ?Sized>(logp: &mut [f64], rng: &mut R) -> usize {
-    let m = logp.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    if !m.is_finite() {
-        // Only reachable through overflow; fall back to the new-table entry.
-        return logp.len() - 1;
-    }
-    let mut acc = 0.0;
-    for v in logp.iter_mut() {
-        let t = *v - m;
-        // exp(t) underflows to exactly 0 below -745.14: skip the call.
-        if t > -UNDERFLOW {
-            acc += t.exp();
-        }
-        *v = acc;
-    }
-    let u = rng.random::<f64>() * acc;
-    logp.iter().position(|&c| u < c).unwrap_or(logp.len() - 1)
-}
-
 /// The result of [`fit_gibbs`].
 #[derive(Debug, Clone)]
 pub struct GibbsFit {
@@ -916,4 +941,73 @@ pub fn fit_gibbs<R: Rng + ?Sized>(
         trace,
         chosen_sweep,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand::rngs::ChaCha8Rng;
+    use rand_distr::{Distribution, StandardNormal};
+
+    /// Points from k Gaussian clusters in d dimensions whose means are `spread`
+    /// apart (in units of the clusters' spread).
+    fn blobs(n: usize, d: usize, k: usize, spread: f64, seed: u64) -> Vec<f64> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let means: Vec<f64> = (0..k * d)
+            .map(|_| spread * Distribution::<f64>::sample(&StandardNormal, &mut rng))
+            .collect();
+        let mut x = Vec::with_capacity(n * d);
+        for i in 0..n {
+            let c = i % k;
+            for j in 0..d {
+                let z: f64 = StandardNormal.sample(&mut rng);
+                x.push(means[c * d + j] + z);
+            }
+        }
+        x
+    }
+
+    #[test]
+    fn lazy_draws_give_the_chain_of_plain_draws() {
+        // Overlapping, separated and far-apart clusters, d = 1, 2 (the inlined
+        // quadratic forms) and 3: the same labels, alpha and joint density after
+        // every sweep as the sampler that computes every term.
+        for (d, spread, seed) in [
+            (1, 3.0, 1),
+            (2, 0.5, 2),
+            (2, 4.0, 3),
+            (2, 40.0, 4),
+            (3, 6.0, 5),
+        ] {
+            let x = blobs(600, d, 6, spread, seed);
+            let prior = NiwPrior::from_data(&x, d, None).unwrap();
+            let start = |plain: bool| {
+                let mut rng = ChaCha8Rng::seed_from_u64(seed);
+                let mut s = GibbsSampler::new(
+                    prior.clone(),
+                    &x,
+                    None,
+                    GibbsParams::default(),
+                    &Init::OneCluster,
+                    &mut rng,
+                )
+                .unwrap();
+                s.plain_draws = plain;
+                (s, rng)
+            };
+            let (mut lazy, mut r1) = start(false);
+            let (mut plain, mut r2) = start(true);
+            for sweep in 0..15 {
+                let a = lazy.sweep(&mut r1).unwrap();
+                let b = plain.sweep(&mut r2).unwrap();
+                assert_eq!(
+                    lazy.labels, plain.labels,
+                    "d {d} spread {spread} sweep {sweep}"
+                );
+                assert_eq!(a.alpha.to_bits(), b.alpha.to_bits());
+                assert_eq!(a.log_joint.to_bits(), b.log_joint.to_bits());
+            }
+        }
+    }
 }
