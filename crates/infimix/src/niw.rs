@@ -590,6 +590,31 @@ pub struct ClusterCache {
     /// first use after each change (NaN until then), so that a sweep computes
     /// its 2 d + 2 ln Gamma once per cluster and weight instead of once per point.
     join: [(f64, f64); JOIN_CACHE],
+    /// For a member of the same integer weights: the terms of its rejoining
+    /// ([`ln_crp_rejoin`](Self::ln_crp_rejoin) and the parts of
+    /// [`log_marginal_loss`](Self::log_marginal_loss) without the point), filled
+    /// in the same way: 2 d + 3 ln Gamma and a logarithm once per cluster and
+    /// weight instead of once per member.
+    rejoin: [Rejoin; JOIN_CACHE],
+}
+
+/// The point-free terms of a member of integer weight w rejoining its cluster:
+/// `crp` = ln Gamma(W_k) - ln Gamma(W_k - w), and, of the leave-one-out gain,
+/// `head` = -(d w / 2) ln pi + ln Gamma_d(nu_n / 2) - ln Gamma_d(nu_- / 2) and
+/// `dims` = (d / 2) ln(kappa_- / kappa_n) (NaN until filled).
+#[derive(Debug, Clone, Copy)]
+struct Rejoin {
+    crp: f64,
+    head: f64,
+    dims: f64,
+}
+
+impl Rejoin {
+    const UNSET: Rejoin = Rejoin {
+        crp: f64::NAN,
+        head: f64::NAN,
+        dims: f64::NAN,
+    };
 }
 
 /// The integer weights 2..=JOIN_CACHE + 1 whose join constants are cached.
@@ -626,6 +651,7 @@ impl ClusterCache {
             ln_weight: f64::NEG_INFINITY,
             ln_weight_less_one: f64::NAN,
             join: [(f64::NAN, f64::NAN); JOIN_CACHE],
+            rejoin: [Rejoin::UNSET; JOIN_CACHE],
         };
         c.recompute_gammas();
         c.refresh_constants();
@@ -735,6 +761,7 @@ impl ClusterCache {
 
     fn refresh_constants(&mut self) {
         self.join = [(f64::NAN, f64::NAN); JOIN_CACHE];
+        self.rejoin = [Rejoin::UNSET; JOIN_CACHE];
         crate::linalg::invert_lower_packed(&self.chol, self.d, &mut self.inv_l);
         let d = self.d as f64;
         let k = self.kappa_n;
@@ -812,8 +839,9 @@ impl ClusterCache {
     }
 
     /// (x - mu_n)^T Psi_n^{-1} (x - mu_n), with `diff` and `work` of length d.
-    /// Always inlined: for d <= 2 it is a few multiplications, called for every
-    /// point and cluster of a sweep.
+    /// Always inlined: for d <= 3 it is a few multiplications, called for every
+    /// point and cluster of a sweep (the same operations in the same order as
+    /// [`quad_general`](Self::quad_general), so the same bits).
     #[inline(always)]
     pub(crate) fn quad(&self, x: &[f64], diff: &mut [f64], _work: &mut [f64]) -> f64 {
         let (mu, m) = (&self.mu_n[..], &self.inv_l[..]);
@@ -826,6 +854,12 @@ impl ClusterCache {
                 let (a, b) = (x[0] - mu[0], x[1] - mu[1]);
                 let (y0, y1) = (m[0] * a, m[1] * a + m[2] * b);
                 y0 * y0 + y1 * y1
+            }
+            3 => {
+                let (a, b, c) = (x[0] - mu[0], x[1] - mu[1], x[2] - mu[2]);
+                let (y0, y1) = (m[0] * a, m[1] * a + m[2] * b);
+                let y2 = m[3] * a + m[4] * b + m[5] * c;
+                y0 * y0 + y1 * y1 + y2 * y2
             }
             _ => self.quad_general(x, diff),
         }
@@ -944,7 +978,7 @@ impl ClusterCache {
     /// uses [`log_marginal_gain`](Self::log_marginal_gain).
     #[inline]
     pub fn log_marginal_loss(
-        &self,
+        &mut self,
         x: &[f64],
         w: f64,
         diff: &mut [f64],
@@ -975,13 +1009,43 @@ impl ClusterCache {
             return None;
         }
         let t = one_minus.ln();
-        Some(
-            -(d * w / 2.0) * LN_PI + ln_mv_gamma(self.d, self.nu_n / 2.0)
-                - ln_mv_gamma(self.d, nu_minus / 2.0)
-                - (w / 2.0) * (self.log_det_psi_n + t)
-                + (d / 2.0) * (k_minus / k).ln()
-                + (self.nu_n / 2.0) * t,
-        )
+        let (head, dims) = match self.rejoin_slot(w) {
+            Some(r) => (r.head, r.dims),
+            None => self.loss_terms(w),
+        };
+        Some(head - (w / 2.0) * (self.log_det_psi_n + t) + dims + (self.nu_n / 2.0) * t)
+    }
+
+    /// `head` and `dims` of [`Rejoin`] for weight w.
+    fn loss_terms(&self, w: f64) -> (f64, f64) {
+        let (k, d) = (self.kappa_n, self.d as f64);
+        let head = -(d * w / 2.0) * LN_PI + ln_mv_gamma(self.d, self.nu_n / 2.0)
+            - ln_mv_gamma(self.d, (self.nu_n - w) / 2.0);
+        (head, (d / 2.0) * ((k - w) / k).ln())
+    }
+
+    /// ln Gamma(W_k) - ln Gamma(W_k - w) for w != 1.
+    fn crp_rejoin_of(&self, w: f64) -> f64 {
+        self.ln_gamma_weight() - ln_gamma(self.weight - w)
+    }
+
+    /// The cached rejoining terms of an integer weight 2..=`JOIN_CACHE` + 1,
+    /// filled on first use; `None` for other weights.
+    #[inline]
+    fn rejoin_slot(&mut self, w: f64) -> Option<Rejoin> {
+        let slot = w as usize;
+        if !(w.fract() == 0.0 && (2..JOIN_CACHE + 2).contains(&slot)) {
+            return None;
+        }
+        if self.rejoin[slot - 2].crp.is_nan() {
+            let (head, dims) = self.loss_terms(w);
+            self.rejoin[slot - 2] = Rejoin {
+                crp: self.crp_rejoin_of(w),
+                head,
+                dims,
+            };
+        }
+        Some(self.rejoin[slot - 2])
     }
 
     /// ln m(X_k + (x, w)) - ln m(X_k): the change of the log marginal likelihood
@@ -1051,11 +1115,13 @@ impl ClusterCache {
     /// ln Gamma(W_k) - ln Gamma(W_k - w): the weighted Chinese-restaurant term of a
     /// member of weight w rejoining this cluster (ln(W_k - 1) for w = 1).
     #[inline]
-    pub fn ln_crp_rejoin(&self, w: f64) -> f64 {
+    pub fn ln_crp_rejoin(&mut self, w: f64) -> f64 {
         if w == 1.0 && self.ln_weight_less_one.is_finite() {
             self.ln_weight_less_one
+        } else if let Some(r) = self.rejoin_slot(w) {
+            r.crp
         } else {
-            self.ln_gamma_weight() - ln_gamma(self.weight - w)
+            self.crp_rejoin_of(w)
         }
     }
 
@@ -1454,6 +1520,59 @@ mod tests {
     }
 
     #[test]
+    fn cached_rejoin_terms_have_the_bits_of_the_formula() {
+        // The leave-one-out gain and Chinese-restaurant term of a weighted member,
+        // written out in the order of the formula, against the cached path (first
+        // call fills the cache, second reads it), for cached and uncached weights.
+        let p = prior2();
+        let x = pts();
+        let (mut a, mut b) = ([0.0; 2], [0.0; 2]);
+        let d = 2.0;
+        let mut c = ClusterCache::empty(&p);
+        let mut checked = 0;
+        for copies in 1..=12 {
+            for i in 0..5 {
+                c.add(&x[i * 2..i * 2 + 2], 3.0, &mut a, &mut b);
+            }
+            for (i, w) in [2.0, 3.0, 5.0, 9.0, 2.5, 10.0, 13.0]
+                .into_iter()
+                .enumerate()
+            {
+                let xi = &x[(i + copies) % 5 * 2..][..2];
+                let (k, nu) = (c.kappa_n, c.nu_n);
+                let q = c.quad(xi, &mut a, &mut b);
+                let t = (1.0 - (k * w / (k - w)) * q).ln();
+                if !t.is_finite() {
+                    // Rounding or a far member: no leave-one-out gain.
+                    assert!(c.log_marginal_loss(xi, w, &mut a, &mut b).is_none());
+                    continue;
+                }
+                let loss = -(d * w / 2.0) * LN_PI + ln_mv_gamma(2, nu / 2.0)
+                    - ln_mv_gamma(2, (nu - w) / 2.0)
+                    - (w / 2.0) * (c.log_det_psi_n + t)
+                    + (d / 2.0) * ((k - w) / k).ln()
+                    + (nu / 2.0) * t;
+                let crp = ln_gamma(c.weight) - ln_gamma(c.weight - w);
+                for _ in 0..2 {
+                    let got = c.log_marginal_loss(xi, w, &mut a, &mut b);
+                    assert_eq!(got.map(f64::to_bits), Some(loss.to_bits()), "w = {w}");
+                    assert_eq!(c.ln_crp_rejoin(w).to_bits(), crp.to_bits(), "w = {w}");
+                }
+                checked += 1;
+            }
+        }
+        assert!(checked >= 70, "only {checked} of 84 cases had a gain");
+        // A change of the cluster empties the cache.
+        let before = c.ln_crp_rejoin(2.0);
+        c.add(&x[..2], 1.0, &mut a, &mut b);
+        assert_ne!(c.ln_crp_rejoin(2.0), before);
+        assert_eq!(
+            c.ln_crp_rejoin(2.0).to_bits(),
+            (ln_gamma(c.weight) - ln_gamma(c.weight - 2.0)).to_bits()
+        );
+    }
+
+    #[test]
     fn union_marginal_from_posteriors_matches_the_pooled_points() {
         let p = prior2();
         let x = pts();
@@ -1498,6 +1617,29 @@ mod tests {
                 } else {
                     assert_eq!(v, exact);
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn unrolled_quadratic_forms_have_the_general_loops_bits() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(3);
+        for d in 1..=4 {
+            let pts: Vec<f64> = (0..20 * d)
+                .map(|_| rng.random::<f64>() * 6.0 - 3.0)
+                .collect();
+            let p = NiwPrior::from_data(&pts, d, None).unwrap();
+            let mut c = ClusterCache::empty(&p);
+            let (mut a, mut b) = (vec![0.0; d], vec![0.0; d]);
+            for x in pts.chunks(d).take(7) {
+                c.add(x, 1.0, &mut a, &mut b);
+            }
+            for x in pts.chunks(d) {
+                let y: Vec<f64> = x.iter().map(|v| v * 10.0 * rng.random::<f64>()).collect();
+                let q = c.quad(&y, &mut a, &mut b);
+                assert_eq!(q.to_bits(), c.quad_general(&y, &mut a).to_bits(), "d = {d}");
+                assert!(q > 0.0);
             }
         }
     }

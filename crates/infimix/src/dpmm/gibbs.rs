@@ -535,7 +535,7 @@ impl GibbsSampler {
         let w = self.label_weight(i);
         let k0 = self.labels[i];
         let x = &self.data[i * d..(i + 1) * d];
-        let own = &self.slots[k0];
+        let own = &mut self.slots[k0];
         let Some(own_gain) = own.log_marginal_loss(x, w, &mut self.diff, &mut self.work) else {
             self.remove_point(i);
             let k = self.draw_label_collapsed(i, rng);
@@ -546,7 +546,7 @@ impl GibbsSampler {
         let own_crp = if w == 1.0 {
             own.ln_weight_less_one
         } else {
-            own.ln_gamma_weight() - ln_gamma(own.weight - w)
+            own.ln_crp_rejoin(w)
         };
         let own_lp = own_crp + own_gain;
         let new_lp = ln_alpha + self.new_table[i];
