@@ -122,6 +122,12 @@ impl Cholesky {
         forward_solve_sq_norm(&self.l, self.d, x, work)
     }
 
+    /// [`inv_quad_form`](Self::inv_quad_form) of the vector in `x`, which it
+    /// overwrites with L^{-1} x (no scratch needed).
+    pub fn inv_quad_form_in_place(&self, x: &mut [f64]) -> f64 {
+        forward_solve_sq_norm_in_place(&self.l, self.d, x)
+    }
+
     /// y = L z (maps a standard normal draw to one with covariance A).
     pub fn mul_lower(&self, z: &[f64], y: &mut [f64]) {
         let d = self.d;
@@ -207,10 +213,19 @@ pub fn rank_one_update_in_place(l: &mut [f64], d: usize, x: &mut [f64], sigma: f
 /// Solves `L y = x` by forward substitution into `y` and returns `||y||^2`.
 #[inline]
 pub fn forward_solve_sq_norm(l: &[f64], d: usize, x: &[f64], y: &mut [f64]) -> f64 {
+    y[..d].copy_from_slice(&x[..d]);
+    forward_solve_sq_norm_in_place(l, d, y)
+}
+
+/// [`forward_solve_sq_norm`] with x given in `y`, which the solution overwrites:
+/// row i reads x_i and the solved y_0..y_{i-1} before it writes y_i, so no
+/// second buffer is needed.
+#[inline]
+pub fn forward_solve_sq_norm_in_place(l: &[f64], d: usize, y: &mut [f64]) -> f64 {
     let mut sq = 0.0;
     for i in 0..d {
         let row = &l[i * d..i * d + i];
-        let mut s = x[i];
+        let mut s = y[i];
         for (a, b) in row.iter().zip(y.iter()) {
             s -= a * b;
         }

@@ -803,8 +803,9 @@ impl DpReps {
             self.bounds.clone(),
             self.params.max_resamples,
         )?;
+        let mut scratch = vec![0.0; x.len()];
         let m = others
-            .map(|y| mahalanobis2(&at_x, y).sqrt())
+            .map(|y| mahalanobis2(&at_x, y, &mut scratch).sqrt())
             .fold(f64::INFINITY, f64::min);
         let s = (m / (3.0 * (x.len() as f64).sqrt())).clamp(1e-3, 1.0);
         // Scale the factor, not the covariance: refactorising a nearly singular
@@ -959,10 +960,10 @@ impl DpReps {
         });
     }
 
-    fn apply(&mut self, rewards: &[f64]) -> Result<IterationDiagnostics> {
-        let batch = self.pending.clone().ok_or_else(|| {
-            Error::input("tell was called without a pending batch; call ask first")
-        })?;
+    /// One iteration's update from the rewards of `batch` (the pending one).
+    /// `tell` calls it on a copy of the state, which it keeps only on success, so
+    /// this moves the archive out of `self` instead of copying it.
+    fn apply(&mut self, batch: &Batch, rewards: &[f64]) -> Result<IterationDiagnostics> {
         let mut rng = self.rng(1);
         let mut ev = Events::default();
         let mut next: Vec<Component> = Vec::new();
@@ -1019,12 +1020,13 @@ impl DpReps {
                 .unwrap_or(std::cmp::Ordering::Equal)
         });
         let radius = self.params.duplicate_radius * self.diagonal;
+        let mut scratch = vec![0.0; self.bounds.dim()];
         let mut kept: Vec<Component> = Vec::new();
         for c in next {
             let same = kept.iter().any(|k| {
                 dist(&k.best_x, &c.best_x) <= radius
-                    || (mahalanobis2(&k.dist, c.dist.mean()) < 1.0
-                        && mahalanobis2(&c.dist, k.dist.mean()) < 1.0)
+                    || (mahalanobis2(&k.dist, c.dist.mean(), &mut scratch) < 1.0
+                        && mahalanobis2(&c.dist, k.dist.mean(), &mut scratch) < 1.0)
             });
             if same {
                 ev.merged += 1;
@@ -1036,7 +1038,7 @@ impl DpReps {
         // Retire converged or stalled sub-policies.
         let iteration = self.iteration + 1;
         let mut live = Vec::new();
-        let mut archive = self.archive.clone();
+        let mut archive = std::mem::take(&mut self.archive);
         let best_found = archive
             .iter()
             .map(|s| s.reward)
@@ -1052,7 +1054,7 @@ impl DpReps {
             // a basin retired short of its top may be searched again.
             if archive.iter().any(|s| {
                 s.reward >= best_found - self.params.report_tolerance
-                    && mahalanobis2(&c.dist, &s.x) < 1.0
+                    && mahalanobis2(&c.dist, &s.x, &mut scratch) < 1.0
             }) {
                 ev.merged += 1;
                 continue;
@@ -1084,7 +1086,6 @@ impl DpReps {
         self.components = live;
         self.candidates = candidates;
         self.archive = archive;
-        self.pending = None;
         self.iteration = iteration;
         self.evaluations += n;
         if explored {
@@ -1120,11 +1121,14 @@ impl DpReps {
     }
 }
 
-/// (x - mu)^T Sigma^{-1} (x - mu) under a sub-policy's Gaussian.
-fn mahalanobis2(g: &GaussianSearch, x: &[f64]) -> f64 {
-    let diff: Vec<f64> = x.iter().zip(g.mean()).map(|(a, b)| a - b).collect();
-    let mut work = vec![0.0; diff.len()];
-    g.chol().inv_quad_form(&diff, &mut work)
+/// (x - mu)^T Sigma^{-1} (x - mu) under a sub-policy's Gaussian; `scratch` has
+/// length d (the callers' loops run it for every pair of sub-policies and every
+/// archived solution, so it allocates nothing).
+fn mahalanobis2(g: &GaussianSearch, x: &[f64], scratch: &mut [f64]) -> f64 {
+    for ((r, a), b) in scratch.iter_mut().zip(x).zip(g.mean()) {
+        *r = a - b;
+    }
+    g.chol().inv_quad_form_in_place(scratch)
 }
 
 impl AskTell for DpReps {
@@ -1202,19 +1206,33 @@ impl AskTell for DpReps {
     }
 
     fn tell(&mut self, rewards: &[f64]) -> Result<IterationDiagnostics> {
-        let Some(batch) = &self.pending else {
+        let Some(batch) = self.pending.take() else {
             return Err(Error::input(
                 "tell was called without a pending batch; call ask first",
             ));
         };
-        check_rewards(rewards, batch.points.len())?;
-        let flat: Vec<f64> = batch.points.iter().flatten().copied().collect();
-        check_finite("asked points", &flat)?;
-        // Work on a copy so that an error leaves the state exactly as it was.
-        let mut next = self.clone();
-        let diag = next.apply(rewards)?;
-        *self = next;
-        Ok(diag)
+        // Work on a copy (without the batch, which is only read) so that an error
+        // leaves the state exactly as it was.
+        let result = check_rewards(rewards, batch.points.len())
+            .and_then(|()| {
+                let flat: Vec<f64> = batch.points.iter().flatten().copied().collect();
+                check_finite("asked points", &flat)
+            })
+            .and_then(|()| {
+                let mut next = self.clone();
+                let diag = next.apply(&batch, rewards)?;
+                Ok((next, diag))
+            });
+        match result {
+            Ok((next, diag)) => {
+                *self = next;
+                Ok(diag)
+            }
+            Err(e) => {
+                self.pending = Some(batch);
+                Err(e)
+            }
+        }
     }
 
     fn solutions(&self) -> Vec<Solution> {
