@@ -48,7 +48,7 @@
 //! duplicates, keeping those within `report_tolerance` of the best reward.
 
 use crate::dpmm::concentration::Concentration;
-use crate::dpmm::gibbs::{Estimate, GibbsParams, Init, fit_gibbs};
+use crate::dpmm::gibbs::{Estimate, GibbsParams, GibbsSampler, Init, run_chain};
 use crate::dpmm::split_merge::SplitMergeParams;
 use crate::error::{Error, Result, check_finite};
 use crate::linalg::{Cholesky, euclidean as dist, forward_solve_sq_norm};
@@ -523,22 +523,24 @@ impl DpReps {
             split_merge: SplitMergeParams::default(),
             ..GibbsParams::default()
         };
-        let fit = fit_gibbs(
-            prior,
-            &y,
-            Some(&w),
-            params,
-            &Init::OneCluster,
+        // Only the labels of the chosen state are used: no mixture is built.
+        let mut sampler = GibbsSampler::new(prior, &y, Some(&w), params, &Init::OneCluster, rng)?;
+        let keep = |s: &GibbsSampler| Ok(s.labels());
+        let labels = run_chain(
+            &mut sampler,
             sweeps,
             Estimate::MaxJoint,
             rng,
-        )?;
-        let k = fit.labels.iter().copied().max().unwrap_or(0) + 1;
+            keep,
+            |_, _| {},
+        )?
+        .kept;
+        let k = labels.iter().copied().max().unwrap_or(0) + 1;
         let mut clusters: Vec<Vec<usize>> = vec![Vec::new(); k];
         let mut mass = vec![0usize; k];
         for (r, &i) in kept.iter().enumerate() {
-            clusters[fit.labels[r]].push(i);
-            mass[fit.labels[r]] += mult[i];
+            clusters[labels[r]].push(i);
+            mass[labels[r]] += mult[i];
         }
         // A cluster also needs d + 1 distinct samples: resampling repeats the
         // heaviest samples, and the fit of fewer distinct points is singular (held
