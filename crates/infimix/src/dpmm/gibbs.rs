@@ -551,32 +551,12 @@ impl GibbsSampler {
         let own_lp = own_crp + own_gain;
         let new_lp = ln_alpha + self.new_table[i];
         let mut own_pos = usize::MAX;
+        // Tests compare the lazy draw with the plain one on the same chain.
         #[cfg(test)]
-        if w == 1.0 && self.plain_draws {
-            self.logp.clear();
-            for (pos, &k) in self.occupied.iter().enumerate() {
-                let c = &self.slots[k];
-                self.logp.push(if k == k0 {
-                    own_pos = pos;
-                    own_lp
-                } else {
-                    c.log_join_unit(c.quad(x, &mut self.diff, &mut self.work))
-                });
-            }
-            self.logp.push(new_lp);
-            let choice = sample_log_categorical(&mut self.logp, rng);
-            if choice != own_pos {
-                self.remove_point(i);
-                let k = if choice == self.occupied.len() {
-                    self.open_slot()
-                } else {
-                    self.occupied[choice]
-                };
-                self.add_point(i, k);
-            }
-            return;
-        }
-        let choice = if w == 1.0 {
+        let plain = w == 1.0 && self.plain_draws;
+        #[cfg(not(test))]
+        let plain = false;
+        let choice = if w == 1.0 && !plain {
             self.lazy.clear();
             let cut = LazyCategorical::cut(own_lp.max(new_lp), self.occupied.len() + 1);
             for (pos, &k) in self.occupied.iter().enumerate() {
@@ -601,15 +581,18 @@ impl GibbsSampler {
             self.lazy
                 .draw(|pos, q| slots[occupied[pos]].log_join_unit(q), rng)
         } else {
+            // A weighted point (or the tests' plain draw): every term, then the draw.
             self.logp.clear();
             for (pos, &k) in self.occupied.iter().enumerate() {
-                let lp = if k == k0 {
+                let c = &mut self.slots[k];
+                self.logp.push(if k == k0 {
                     own_pos = pos;
                     own_lp
+                } else if w == 1.0 {
+                    c.log_join_unit(c.quad(x, &mut self.diff, &mut self.work))
                 } else {
-                    self.slots[k].log_join(x, w, &mut self.diff, &mut self.work)
-                };
-                self.logp.push(lp);
+                    c.log_join(x, w, &mut self.diff, &mut self.work)
+                });
             }
             self.logp.push(new_lp);
             sample_log_categorical(&mut self.logp, rng)
