@@ -593,7 +593,7 @@ pub struct ClusterCache {
     /// For a member of the same integer weights: the terms of its rejoining
     /// ([`ln_crp_rejoin`](Self::ln_crp_rejoin) and the parts of
     /// [`log_marginal_loss`](Self::log_marginal_loss) without the point), filled
-    /// in the same way: 2 d + 3 ln Gamma and a logarithm once per cluster and
+    /// in the same way: 2 d + 2 ln Gamma and a logarithm once per cluster and
     /// weight instead of once per member.
     rejoin: [Rejoin; JOIN_CACHE],
 }
@@ -619,6 +619,13 @@ impl Rejoin {
 
 /// The integer weights 2..=JOIN_CACHE + 1 whose join constants are cached.
 const JOIN_CACHE: usize = 8;
+
+/// The cache slot of weight w (0 for w = 2), if w is one of the cached weights.
+#[inline]
+fn weight_slot(w: f64) -> Option<usize> {
+    let n = w as usize;
+    (w.fract() == 0.0 && (2..JOIN_CACHE + 2).contains(&n)).then(|| n - 2)
+}
 
 /// The relative slack of the upper bounds of the predictive: the computed value
 /// is within a few ulps (about 1e-15 of the magnitudes of its terms) of the exact
@@ -1033,19 +1040,16 @@ impl ClusterCache {
     /// filled on first use; `None` for other weights.
     #[inline]
     fn rejoin_slot(&mut self, w: f64) -> Option<Rejoin> {
-        let slot = w as usize;
-        if !(w.fract() == 0.0 && (2..JOIN_CACHE + 2).contains(&slot)) {
-            return None;
-        }
-        if self.rejoin[slot - 2].crp.is_nan() {
+        let slot = weight_slot(w)?;
+        if self.rejoin[slot].crp.is_nan() {
             let (head, dims) = self.loss_terms(w);
-            self.rejoin[slot - 2] = Rejoin {
+            self.rejoin[slot] = Rejoin {
                 crp: self.crp_rejoin_of(w),
                 head,
                 dims,
             };
         }
-        Some(self.rejoin[slot - 2])
+        Some(self.rejoin[slot])
     }
 
     /// ln m(X_k + (x, w)) - ln m(X_k): the change of the log marginal likelihood
@@ -1082,22 +1086,21 @@ impl ClusterCache {
     /// weights 2..=9 the terms without x are cached until the cluster changes.
     #[inline]
     pub fn log_join(&mut self, x: &[f64], w: f64, diff: &mut [f64], work: &mut [f64]) -> f64 {
-        let slot = w as usize;
-        if !(w.fract() == 0.0 && (2..JOIN_CACHE + 2).contains(&slot)) {
+        let Some(slot) = weight_slot(w) else {
             return ln_gamma(self.weight + w) - self.ln_gamma_weight()
                 + self.log_marginal_gain(x, w, diff, work);
-        }
+        };
         let d = self.d as f64;
         let k = self.kappa_n;
-        if self.join[slot - 2].0.is_nan() {
+        if self.join[slot].0.is_nan() {
             let crp = ln_gamma(self.weight + w) - self.ln_gamma_weight();
             let gain = -(d * w / 2.0) * LN_PI + ln_mv_gamma(self.d, (self.nu_n + w) / 2.0)
                 - ln_mv_gamma(self.d, self.nu_n / 2.0)
                 - (w / 2.0) * self.log_det_psi_n
                 + (d / 2.0) * (k / (k + w)).ln();
-            self.join[slot - 2] = (crp, gain);
+            self.join[slot] = (crp, gain);
         }
-        let (crp, gain) = self.join[slot - 2];
+        let (crp, gain) = self.join[slot];
         let q = self.quad(x, diff, work);
         crp + (gain - ((self.nu_n + w) / 2.0) * (k * w * q / (k + w)).ln_1p())
     }
