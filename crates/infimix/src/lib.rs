@@ -27,8 +27,28 @@ pub mod error;
 pub mod linalg;
 pub mod metrics;
 pub mod niw;
+pub mod persist;
 pub mod problems;
 pub mod search;
 pub mod special;
 
 pub use error::{Error, Result};
+
+/// The names most programs need: `use infimix::prelude::*;`.
+pub mod prelude {
+    pub use crate::error::{Error, Result};
+    pub use crate::persist::StateFile;
+    pub use crate::problems::{Bounds, Problem};
+    pub use crate::search::algorithms::dp_reps::{DpReps, DpRepsParams};
+    pub use crate::search::algorithms::dp_reps_thesis::{DpRepsThesis, DpRepsThesisParams};
+    pub use crate::search::algorithms::hireps::{HiReps, HiRepsParams};
+    pub use crate::search::algorithms::ladips::{Ladips, LadipsParams};
+    pub use crate::search::algorithms::reps::{Reps, RepsParams};
+    pub use crate::search::ask_tell::{AskTell, IterationDiagnostics, Solution, StopReason};
+    pub use crate::search::config::{RunConfig, RunSpec};
+    pub use crate::search::registry::{Algorithm, AlgorithmParams};
+    pub use crate::search::session::{
+        Evaluate, FinalBatch, Observer, ProblemEvaluator, RunOptions, RunResult, Session,
+        TellOutcome, run,
+    };
+}

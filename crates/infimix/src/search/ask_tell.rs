@@ -50,6 +50,38 @@ pub trait AskTell: Send {
     }
 }
 
+/// A borrowed algorithm is an algorithm (so that a [`crate::search::session::Session`]
+/// can drive one it does not own).
+impl<T: AskTell + ?Sized> AskTell for &mut T {
+    fn name(&self) -> &'static str {
+        (**self).name()
+    }
+    fn dim(&self) -> usize {
+        (**self).dim()
+    }
+    fn ask(&mut self) -> Result<Vec<Vec<f64>>> {
+        (**self).ask()
+    }
+    fn tell(&mut self, rewards: &[f64]) -> Result<IterationDiagnostics> {
+        (**self).tell(rewards)
+    }
+    fn solutions(&self) -> Vec<Solution> {
+        (**self).solutions()
+    }
+    fn stop_reasons(&self) -> Vec<StopReason> {
+        (**self).stop_reasons()
+    }
+    fn iteration(&self) -> usize {
+        (**self).iteration()
+    }
+    fn evaluations(&self) -> usize {
+        (**self).evaluations()
+    }
+    fn components(&self) -> Vec<ComponentView> {
+        (**self).components()
+    }
+}
+
 /// One Gaussian component of a search distribution, as plain data.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ComponentView {
@@ -90,9 +122,50 @@ pub enum StopReason {
     /// The rewards of the last batch were all equal (to the algorithm's
     /// tolerance), so the update cannot move the search distribution.
     FlatRewards,
+    /// The caller stopped the run (an observer of [`crate::search::session::Session::run`]).
+    Requested,
     /// Another reason, described in words (for algorithms with stop rules of
     /// their own).
     Other(String),
+}
+
+impl std::fmt::Display for StopReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            StopReason::Budget => f.write_str("the evaluation budget is used up"),
+            StopReason::MaxIterations => f.write_str("the iteration limit is reached"),
+            StopReason::TargetReached => f.write_str("the target reward was reached"),
+            StopReason::Converged => f.write_str("the search distribution converged"),
+            StopReason::FlatRewards => f.write_str("the last rewards were all equal"),
+            StopReason::Requested => f.write_str("the caller stopped the run"),
+            StopReason::Other(s) => f.write_str(s),
+        }
+    }
+}
+
+impl StopReason {
+    /// The short, stable name of the reason (`"budget"`, `"converged"`, ...;
+    /// `"other"` for [`StopReason::Other`]), as Python's `Optimizer.stop()` keys them.
+    pub fn key(&self) -> &'static str {
+        match self {
+            StopReason::Budget => "budget",
+            StopReason::MaxIterations => "max_iterations",
+            StopReason::TargetReached => "target_reached",
+            StopReason::Converged => "converged",
+            StopReason::FlatRewards => "flat_rewards",
+            StopReason::Requested => "requested",
+            StopReason::Other(_) => "other",
+        }
+    }
+
+    /// The reasons in words, joined by "; " (e.g. "the evaluation budget is used up").
+    pub fn describe_all(reasons: &[StopReason]) -> String {
+        reasons
+            .iter()
+            .map(ToString::to_string)
+            .collect::<Vec<_>>()
+            .join("; ")
+    }
 }
 
 /// What one iteration did, as plain data (the driver or the CLI decides what

@@ -20,7 +20,7 @@ use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 
 /// A Gaussian search distribution with a box to sample in.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct GaussianSearch {
     mean: Vec<f64>,
     /// Row-major `d x d`.
@@ -180,5 +180,55 @@ impl GaussianSearch {
         let mut work = vec![0.0; d];
         let q = self.chol.inv_quad_form(&diff, &mut work);
         Ok(-0.5 * (d as f64 * LN_2PI + self.chol.log_det() + q))
+    }
+}
+
+/// The saved form of a [`GaussianSearch`] in state files: the mean, the
+/// covariance and its Cholesky factor, all row-major (the factor is kept, not
+/// recomputed, so that a restored search continues bit for bit). The box and
+/// the redraw limit are its owner's.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GaussianSaved {
+    /// mu.
+    pub mean: Vec<f64>,
+    /// Sigma, row-major.
+    pub cov: Vec<f64>,
+    /// L with Sigma = L L^T, row-major, lower triangular.
+    pub factor: Vec<f64>,
+}
+
+impl GaussianSearch {
+    /// The saved form.
+    pub fn saved(&self) -> GaussianSaved {
+        GaussianSaved {
+            mean: self.mean.clone(),
+            cov: self.cov.clone(),
+            factor: self.chol.as_slice().to_vec(),
+        }
+    }
+
+    /// The Gaussian of a saved form, sampled inside `bounds` (checked: sizes
+    /// of dimension `bounds.dim()`, finite values, a lower-triangular factor
+    /// with a positive diagonal).
+    pub fn restore(saved: GaussianSaved, bounds: Bounds, max_resamples: usize) -> Result<Self> {
+        let d = bounds.dim();
+        if saved.mean.len() != d || saved.cov.len() != d * d {
+            return Err(Error::input(format!(
+                "a saved Gaussian has a mean of {} and a covariance of {} values in {d} dimensions",
+                saved.mean.len(),
+                saved.cov.len()
+            )));
+        }
+        check_finite("saved mean values", &saved.mean)?;
+        check_finite("saved covariance entries", &saved.cov)?;
+        let chol = Cholesky::from_factor(saved.factor, d)?;
+        Ok(GaussianSearch {
+            mean: saved.mean,
+            cov: saved.cov,
+            chol,
+            bounds,
+            max_resamples,
+        })
     }
 }

@@ -15,7 +15,7 @@ use crate::problems::Bounds;
 use rand::{Rng, RngExt};
 
 /// A Gaussian mixture to sample parameter vectors from, inside a box.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct MixtureSearch {
     mixture: Mixture,
     bounds: Bounds,

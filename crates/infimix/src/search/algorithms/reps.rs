@@ -11,20 +11,22 @@
 //!
 //! Randomness: the batch of iteration `k` is drawn from
 //! `ChaCha8Rng::seed_from_u64(seed)` on stream `k` (`set_stream(k)`), so the
-//! state needs no generator state to be checkpointed (it is serde
-//! serialisable) and a run is reproducible from its seed.
+//! state needs no generator state to be checkpointed and a run is
+//! reproducible from its seed.
 
 use crate::error::{Error, Result, check_finite};
 use crate::problems::Bounds;
 use crate::search::ask_tell::{AskTell, IterationDiagnostics, Solution, StopReason, check_rewards};
-use crate::search::gaussian::GaussianSearch;
+use crate::search::gaussian::{GaussianSaved, GaussianSearch};
+use crate::search::params::{Checked, ConvergenceParams, check_dim};
 use crate::search::reps::{RepsRegime, solve_reps, weighted_gaussian_fit};
 use rand::SeedableRng;
 use rand::rngs::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
 
 /// Hyperparameters of [`Reps`]. Every field has a default; unknown fields are
-/// rejected when deserialising (e.g. from a TOML config).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+/// rejected when deserialising (e.g. from a run file).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RepsParams {
     /// The KL bound `epsilon` of each update (thesis 3.1.1). Default `0.5`: a
@@ -42,30 +44,36 @@ pub struct RepsParams {
     /// 10-dimensional quadratic; with the default, on none of 20 seeds in each
     /// of d = 1, 3, 5, 10, 20. At least 2.
     pub population: Option<usize>,
-    /// The initial mean. Default: the centre of the box. Must lie in the box.
-    pub initial_mean: Option<Vec<f64>>,
-    /// The initial standard deviations (the initial covariance is diagonal).
-    /// Default `width_j / 4`: close to the standard deviation `width / sqrt(12)`
-    /// of the uniform distribution on the box, with 95% of each coordinate's
-    /// mass inside it when started at the centre.
-    pub initial_std: Option<Vec<f64>>,
-    /// The run has [`StopReason::Converged`] when every standard deviation is
-    /// below `std_tolerance * width_j`. Default `1e-8`.
-    pub std_tolerance: f64,
-    /// The run has [`StopReason::FlatRewards`] when the last batch's rewards
-    /// span at most this much (`max R - min R <= reward_tolerance`). Default `0`
-    /// (only exactly equal rewards).
-    pub reward_tolerance: f64,
+    /// Where the search starts (`[algorithm.start]`).
+    pub start: StartParams,
+    /// When the search has converged (`[algorithm.convergence]`): every
+    /// standard deviation below `std_tolerance * width_j` is
+    /// [`StopReason::Converged`]; a batch whose rewards span at most
+    /// `reward_tolerance` is [`StopReason::FlatRewards`]. Defaults `1e-8` and
+    /// `0` (only exactly equal rewards).
+    pub convergence: ConvergenceParams,
     /// The regularisation of a singular covariance: `diag((ridge * width_j)^2)`
     /// (then 10, 100, ... times that) is added when the weighted covariance is
     /// not positive definite (see [`weighted_gaussian_fit`]). Default `1e-10`,
-    /// below `std_tolerance` so that a collapse is still reported as converged.
+    /// below `convergence.std_tolerance` so that a collapse is still reported
+    /// as converged.
     pub ridge: f64,
     /// The number of redraws of a sample outside the box before it is clamped
     /// onto the box (see [`GaussianSearch`]). Default 20.
     pub max_resamples: usize,
-    /// The seed of the random number generator. Default 0.
-    pub seed: u64,
+}
+
+/// Where a single Gaussian starts (`[algorithm.start]`).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct StartParams {
+    /// The initial mean. Default: the centre of the box. Must lie in the box.
+    pub mean: Option<Vec<f64>>,
+    /// The initial standard deviations (the initial covariance is diagonal).
+    /// Default `width_j / 4`: close to the standard deviation `width / sqrt(12)`
+    /// of the uniform distribution on the box, with 95% of each coordinate's
+    /// mass inside it when started at the centre.
+    pub std: Option<Vec<f64>>,
 }
 
 impl Default for RepsParams {
@@ -73,13 +81,10 @@ impl Default for RepsParams {
         RepsParams {
             epsilon: 0.5,
             population: None,
-            initial_mean: None,
-            initial_std: None,
-            std_tolerance: 1e-8,
-            reward_tolerance: 0.0,
+            start: StartParams::default(),
+            convergence: ConvergenceParams::strict(),
             ridge: 1e-10,
             max_resamples: 20,
-            seed: 0,
         }
     }
 }
@@ -89,10 +94,71 @@ impl RepsParams {
     pub fn default_population(d: usize) -> usize {
         (2 * d * (d + 3)).max(20)
     }
+
+    /// The population `N` for dimension `d`.
+    pub fn population(&self, d: usize) -> usize {
+        self.population
+            .unwrap_or_else(|| Self::default_population(d))
+    }
+    /// The algorithm on `bounds`, its random numbers drawn from `seed`: these
+    /// hyperparameters checked for the box's dimension, then the run built.
+    pub fn build(&self, bounds: crate::problems::Bounds, seed: u64) -> Result<Reps> {
+        let d = bounds.dim();
+        Reps::new(self.validate(d)?, bounds, seed)
+    }
+
+
+    /// Checks the hyperparameters for dimension `d`: `N >= 2`, `0 < epsilon <
+    /// ln N`, the tolerances, a positive ridge, and starting values of
+    /// dimension `d` (the mean is checked against the box when the run is built).
+    pub fn validate(&self, d: usize) -> Result<Checked<Self>> {
+        let population = self.population(d);
+        if population < 2 {
+            return Err(Error::param(format!(
+                "reps: population = {population}; REPS needs at least 2 samples per iteration \
+                 (the default is max(20, 2 d (d + 3)) = {})",
+                Self::default_population(d)
+            )));
+        }
+        let eps = self.epsilon;
+        if !(eps.is_finite() && eps > 0.0) {
+            return Err(Error::param(format!(
+                "reps: epsilon = {eps}; the KL bound must be a positive finite number (default 0.5)"
+            )));
+        }
+        let max_kl = (population as f64).ln();
+        if eps >= max_kl {
+            return Err(Error::param(format!(
+                "reps: epsilon = {eps} is at least ln(N) = {max_kl:.4} for N = {population} \
+                 samples, the largest KL they can have; REPS would put all weight on the best \
+                 sample and collapse. Use a smaller epsilon or a larger population"
+            )));
+        }
+        self.convergence.validate("reps")?;
+        if !(self.ridge.is_finite() && self.ridge > 0.0) {
+            return Err(Error::param(format!(
+                "reps: ridge = {}; a positive finite ridge is needed to recover from a singular \
+                 covariance (default 1e-10)",
+                self.ridge
+            )));
+        }
+        for (name, v) in [("start.mean", &self.start.mean), ("start.std", &self.start.std)] {
+            if let Some(v) = v {
+                if v.len() != d {
+                    return Err(Error::param(format!(
+                        "reps: {name} has {} values but the problem has {d} dimensions",
+                        v.len()
+                    )));
+                }
+                check_finite(&format!("reps: {name} values"), v)?;
+            }
+        }
+        Ok(Checked::new(self.clone(), d))
+    }
 }
 
 /// The estimate made by the last update.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq)]
 struct LastUpdate {
     /// `sum_i p_i R_i` with the REPS weights of the last batch.
     weighted_reward: f64,
@@ -109,9 +175,10 @@ struct LastUpdate {
 /// distribution. Near a smooth maximum it is below `R(mu)` by about
 /// `tr(A Sigma)` for a local curvature `A`, which vanishes as the distribution
 /// converges. Empty before the first `tell`.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Reps {
     params: RepsParams,
+    seed: u64,
     population: usize,
     ridge: Vec<f64>,
     widths: Vec<f64>,
@@ -123,90 +190,35 @@ pub struct Reps {
 }
 
 impl Reps {
-    /// Validates `params` for the box `bounds` and builds the initial state.
-    pub fn new(params: RepsParams, bounds: Bounds) -> Result<Self> {
-        let d = bounds.dim();
+    /// The initial state on the box `bounds`, its random numbers drawn from `seed`.
+    pub fn new(params: Checked<RepsParams>, bounds: Bounds, seed: u64) -> Result<Self> {
+        let d = check_dim("reps", &params, &bounds)?;
+        let params = params.into_inner();
         let widths = bounds.widths();
-        let population = params
-            .population
-            .unwrap_or_else(|| RepsParams::default_population(d));
-        if population < 2 {
-            return Err(Error::param(format!(
-                "population = {population}; REPS needs at least 2 samples per iteration \
-                 (the default is max(20, 2 d (d + 3)) = {})",
-                RepsParams::default_population(d)
-            )));
-        }
-        let eps = params.epsilon;
-        if !(eps.is_finite() && eps > 0.0) {
-            return Err(Error::param(format!(
-                "epsilon = {eps}; the KL bound must be a positive finite number (default 0.5)"
-            )));
-        }
-        let max_kl = (population as f64).ln();
-        if eps >= max_kl {
-            return Err(Error::param(format!(
-                "epsilon = {eps} is at least ln(N) = {max_kl:.4} for N = {population} samples, \
-                 the largest KL they can have; REPS would put all weight on the best sample \
-                 and collapse. Use a smaller epsilon or a larger population"
-            )));
-        }
-        for (name, v) in [
-            ("std_tolerance", params.std_tolerance),
-            ("reward_tolerance", params.reward_tolerance),
-            ("ridge", params.ridge),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(Error::param(format!(
-                    "{name} = {v}; it must be a non-negative finite number"
-                )));
-            }
-        }
-        if params.ridge <= 0.0 {
-            return Err(Error::param(
-                "ridge = 0; a positive ridge is needed to recover from a singular covariance \
-                 (default 1e-10)",
-            ));
-        }
-        let mean = match &params.initial_mean {
+        let population = params.population(d);
+        let mean = match &params.start.mean {
             None => bounds.center(),
             Some(m) => {
-                if m.len() != d {
-                    return Err(Error::param(format!(
-                        "initial_mean has {} values but the problem has {d} dimensions",
-                        m.len()
-                    )));
-                }
-                check_finite("initial_mean values", m)?;
                 if let Some(j) = (0..d).find(|&j| m[j] < bounds.lower[j] || m[j] > bounds.upper[j])
                 {
                     return Err(Error::param(format!(
-                        "initial_mean[{j}] = {} is outside the bounds [{}, {}]",
+                        "reps: start.mean[{j}] = {} is outside the bounds [{}, {}]",
                         m[j], bounds.lower[j], bounds.upper[j]
                     )));
                 }
                 m.clone()
             }
         };
-        let std = match &params.initial_std {
+        let std = match &params.start.std {
             None => widths.iter().map(|w| w / 4.0).collect::<Vec<_>>(),
-            Some(s) => {
-                if s.len() != d {
-                    return Err(Error::param(format!(
-                        "initial_std has {} values but the problem has {d} dimensions",
-                        s.len()
-                    )));
-                }
-                s.clone()
-            }
+            Some(s) => s.clone(),
         };
         let dist = GaussianSearch::diagonal(mean, &std, bounds, params.max_resamples)
-            .map_err(|e| Error::param(format!("initial_std: {e}")))?;
+            .map_err(|e| Error::param(format!("reps: start.std: {e}")))?;
         let ridge = widths.iter().map(|w| (params.ridge * w).powi(2)).collect();
-        let mut params = params;
-        params.population = Some(population);
         Ok(Reps {
             params,
+            seed,
             population,
             ridge,
             widths,
@@ -218,7 +230,7 @@ impl Reps {
         })
     }
 
-    /// The checked parameters (with the population resolved).
+    /// The hyperparameters.
     pub fn params(&self) -> &RepsParams {
         &self.params
     }
@@ -257,7 +269,7 @@ impl AskTell for Reps {
         if let Some(batch) = &self.pending {
             return Ok(batch.clone());
         }
-        let mut rng = ChaCha8Rng::seed_from_u64(self.params.seed);
+        let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
         rng.set_stream(self.iteration as u64);
         let batch = self.dist.sample_batch(self.population, &mut rng);
         self.pending = Some(batch.clone());
@@ -288,7 +300,7 @@ impl AskTell for Reps {
         self.evaluations += n;
         self.last = Some(LastUpdate {
             weighted_reward,
-            flat: best - worst <= self.params.reward_tolerance,
+            flat: best - worst <= self.params.convergence.reward_tolerance,
         });
         Ok(IterationDiagnostics {
             iteration: self.iteration,
@@ -329,7 +341,7 @@ impl AskTell for Reps {
 
     fn stop_reasons(&self) -> Vec<StopReason> {
         let mut out = Vec::new();
-        if self.max_relative_std() < self.params.std_tolerance {
+        if self.max_relative_std() < self.params.convergence.std_tolerance {
             out.push(StopReason::Converged);
         }
         if self.last.as_ref().is_some_and(|l| l.flat) {
@@ -352,5 +364,66 @@ impl AskTell for Reps {
 
     fn evaluations(&self) -> usize {
         self.evaluations
+    }
+}
+
+/// The saved form of a [`Reps`] run in state files (see [`crate::persist`]):
+/// what the run cannot recompute from its hyperparameters and box.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RepsSaved {
+    params: RepsParams,
+    seed: u64,
+    bounds: Bounds,
+    distribution: GaussianSaved,
+    pending: Option<Vec<Vec<f64>>>,
+    iteration: usize,
+    evaluations: usize,
+    last: Option<LastSaved>,
+}
+
+/// The last update of a [`Reps`] run, saved.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LastSaved {
+    weighted_reward: f64,
+    flat: bool,
+}
+
+impl From<&Reps> for RepsSaved {
+    fn from(r: &Reps) -> Self {
+        RepsSaved {
+            params: r.params.clone(),
+            seed: r.seed,
+            bounds: r.dist.bounds().clone(),
+            distribution: r.dist.saved(),
+            pending: r.pending.clone(),
+            iteration: r.iteration,
+            evaluations: r.evaluations,
+            last: r.last.as_ref().map(|l| LastSaved {
+                weighted_reward: l.weighted_reward,
+                flat: l.flat,
+            }),
+        }
+    }
+}
+
+impl RepsSaved {
+    /// The run, checked against its hyperparameters and box.
+    pub fn restore(self) -> Result<Reps> {
+        let d = self.bounds.dim();
+        let mut r = Reps::new(self.params.validate(d)?, self.bounds.clone(), self.seed)?;
+        r.dist = GaussianSearch::restore(self.distribution, self.bounds, r.params.max_resamples)?;
+        if let Some(p) = &self.pending {
+            crate::persist::check_points("reps: the pending batch", p, d)?;
+        }
+        r.pending = self.pending;
+        r.iteration = self.iteration;
+        r.evaluations = self.evaluations;
+        r.last = self.last.map(|l| LastUpdate {
+            weighted_reward: l.weighted_reward,
+            flat: l.flat,
+        });
+        Ok(r)
     }
 }

@@ -28,6 +28,7 @@ use crate::niw::NiwPrior;
 use crate::problems::Bounds;
 use crate::search::ask_tell::{AskTell, IterationDiagnostics, Solution, StopReason, check_rewards};
 use crate::search::mixture_search::MixtureSearch;
+use crate::search::params::{Checked, check_dim};
 use crate::search::reps::solve_reps;
 use rand::SeedableRng;
 use rand::rngs::ChaCha8Rng;
@@ -52,8 +53,6 @@ pub struct DpRepsThesisParams {
     pub min_solution_weight: f64,
     /// Redraws of an out-of-box sample before clamping. Default 20.
     pub max_resamples: usize,
-    /// Seed. Default 0.
-    pub seed: u64,
 }
 
 impl Default for DpRepsThesisParams {
@@ -66,15 +65,47 @@ impl Default for DpRepsThesisParams {
             iterations: 100,
             min_solution_weight: 0.05,
             max_resamples: 20,
-            seed: 0,
         }
+    }
+}
+impl DpRepsThesisParams {
+    /// The algorithm on `bounds`, its random numbers drawn from `seed`: these
+    /// hyperparameters checked for the box's dimension, then the run built.
+    pub fn build(&self, bounds: crate::problems::Bounds, seed: u64) -> Result<DpRepsThesis> {
+        let d = bounds.dim();
+        DpRepsThesis::new(self.validate(d)?, bounds, seed)
+    }
+
+
+    /// Checks the hyperparameters: `alpha_0 > 0`, `0 < epsilon`, at least 2
+    /// samples, one sweep and one iteration, a solution weight in `[0, 1]`
+    /// (none depends on the dimension).
+    pub fn validate(&self, d: usize) -> Result<Checked<Self>> {
+        Concentration::Fixed(self.alpha_0).validate()?;
+        if !(self.epsilon > 0.0 && self.epsilon.is_finite()) {
+            return Err(Error::param(
+                "dp-reps-thesis: epsilon must be a finite number > 0",
+            ));
+        }
+        if self.samples < 2 || self.sweeps == 0 || self.iterations == 0 {
+            return Err(Error::param(
+                "dp-reps-thesis: samples must be at least 2, sweeps and iterations at least 1",
+            ));
+        }
+        if !(0.0..=1.0).contains(&self.min_solution_weight) {
+            return Err(Error::param(
+                "dp-reps-thesis: min_solution_weight must be a fraction in [0, 1]",
+            ));
+        }
+        Ok(Checked::new(self.clone(), d))
     }
 }
 
 /// The thesis's infinite-mixture REPS (name `"dp-reps-thesis"`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct DpRepsThesis {
     params: DpRepsThesisParams,
+    seed: u64,
     bounds: Bounds,
     search: Option<MixtureSearch>,
     pending: Option<(Vec<usize>, Vec<Vec<f64>>)>,
@@ -86,21 +117,12 @@ pub struct DpRepsThesis {
 }
 
 impl DpRepsThesis {
-    /// A new run on `bounds`.
-    pub fn new(params: DpRepsThesisParams, bounds: Bounds) -> Result<Self> {
-        Concentration::Fixed(params.alpha_0).validate()?;
-        if !(params.epsilon > 0.0 && params.epsilon.is_finite()) {
-            return Err(Error::param(
-                "dp-reps-thesis: epsilon must be a finite number > 0",
-            ));
-        }
-        if params.samples < 2 || params.sweeps == 0 || params.iterations == 0 {
-            return Err(Error::param(
-                "dp-reps-thesis: samples must be at least 2, sweeps and iterations at least 1",
-            ));
-        }
+    /// A new run on `bounds`, its random numbers drawn from `seed`.
+    pub fn new(params: Checked<DpRepsThesisParams>, bounds: Bounds, seed: u64) -> Result<Self> {
+        check_dim("dp-reps-thesis", &params, &bounds)?;
         Ok(DpRepsThesis {
-            params,
+            params: params.into_inner(),
+            seed,
             bounds,
             search: None,
             pending: None,
@@ -116,7 +138,7 @@ impl DpRepsThesis {
     }
 
     fn rng(&self, purpose: u64) -> ChaCha8Rng {
-        let mut rng = ChaCha8Rng::seed_from_u64(self.params.seed);
+        let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
         rng.set_stream(2 * self.iteration as u64 + purpose);
         rng
     }
@@ -286,69 +308,78 @@ impl AskTell for DpRepsThesis {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::problems::Problem;
-    use crate::problems::himmelblau::Himmelblau;
-    use crate::search::driver::RunOptions;
-    use crate::search::state::{AlgorithmState, Session};
+/// The saved form of a [`DpRepsThesis`] run in state files (see
+/// [`crate::persist`]): the fitted mixture keeps its Cholesky factors
+/// ([`Mixture`]'s own saved form), so that a restored run continues bit for bit.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DpRepsThesisSaved {
+    params: DpRepsThesisParams,
+    seed: u64,
+    bounds: Bounds,
+    mixture: Option<Mixture>,
+    pending: Option<PendingSaved>,
+    #[serde(with = "crate::persist::float::vec")]
+    component_rewards: Vec<f64>,
+    iteration: usize,
+    evaluations: usize,
+}
 
-    fn session() -> Session {
-        let p = Himmelblau::new();
-        let params = DpRepsThesisParams {
-            samples: 60,
-            sweeps: 8,
-            iterations: 7,
-            seed: 3,
-            ..Default::default()
-        };
-        let algo = DpRepsThesis::new(params, p.bounds().clone()).unwrap();
-        let opts = RunOptions {
-            max_evaluations: Some(100_000),
-            parallel: false,
-            ..RunOptions::default()
-        };
-        Session::new(AlgorithmState::DpRepsThesis(algo), opts).unwrap()
+/// A pending batch of [`DpRepsThesis`]: the points and the sub-policy that drew each.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PendingSaved {
+    labels: Vec<usize>,
+    points: Vec<Vec<f64>>,
+}
+
+impl From<&DpRepsThesis> for DpRepsThesisSaved {
+    fn from(a: &DpRepsThesis) -> Self {
+        DpRepsThesisSaved {
+            params: a.params.clone(),
+            seed: a.seed,
+            bounds: a.bounds.clone(),
+            mixture: a.search.as_ref().map(|s| s.mixture().clone()),
+            pending: a.pending.as_ref().map(|(labels, points)| PendingSaved {
+                labels: labels.clone(),
+                points: points.clone(),
+            }),
+            component_rewards: a.component_rewards.clone(),
+            iteration: a.iteration,
+            evaluations: a.evaluations,
+        }
     }
+}
 
-    /// Drives `s` for at most `iterations` ask/tell steps (all of them if None).
-    fn drive(s: &mut Session, iterations: Option<usize>) {
-        let p = Himmelblau::new();
-        let mut done = 0;
-        while iterations.is_none_or(|k| done < k) {
-            let batch = s.ask().unwrap();
-            if batch.is_empty() {
-                break;
+impl DpRepsThesisSaved {
+    /// The run, checked against its hyperparameters and box.
+    pub fn restore(self) -> Result<DpRepsThesis> {
+        let d = self.bounds.dim();
+        let mut a = DpRepsThesis::new(self.params.validate(d)?, self.bounds.clone(), self.seed)?;
+        let k = self.mixture.as_ref().map_or(0, |m| m.n_components());
+        if self.component_rewards.len() != k {
+            return Err(Error::input(format!(
+                "dp-reps-thesis: {} sub-policy rewards for {k} sub-policies",
+                self.component_rewards.len()
+            )));
+        }
+        a.search = self
+            .mixture
+            .map(|m| MixtureSearch::new(m, self.bounds, a.params.max_resamples))
+            .transpose()?;
+        if let Some(p) = &self.pending {
+            crate::persist::check_points("dp-reps-thesis: the pending batch", &p.points, d)?;
+            let max_label = if k == 0 { 1 } else { k };
+            if p.labels.len() != p.points.len() || p.labels.iter().any(|&l| l >= max_label) {
+                return Err(Error::input(
+                    "dp-reps-thesis: the pending batch's labels do not match its points and sub-policies",
+                ));
             }
-            let r: Vec<f64> = batch.iter().map(|x| p.evaluate(x)).collect();
-            s.tell(&r).unwrap();
-            done += 1;
         }
-    }
-
-    /// The state after k iterations, saved as the state files save it
-    /// (serialised; here through a JSON value, which keeps every f64 exactly)
-    /// and restored, continues bit for bit as the run that was never saved:
-    /// the fitted mixture comes back with the same Cholesky factors.
-    #[test]
-    fn saved_and_restored_state_continues_bit_for_bit() {
-        let mut reference = session();
-        drive(&mut reference, None);
-        for k in [1, 3] {
-            let mut s = session();
-            drive(&mut s, Some(k));
-            let value = serde_json::to_value(&s).unwrap();
-            let mut restored: Session = serde_json::from_value(value.clone()).unwrap();
-            assert_eq!(restored, s, "restored after {k} iterations");
-            assert_eq!(serde_json::to_value(&restored).unwrap(), value);
-            drive(&mut restored, None);
-            assert_eq!(restored, reference, "resumed after {k} iterations");
-            assert_eq!(
-                restored.result("himmelblau"),
-                reference.result("himmelblau")
-            );
-        }
-        assert!(!reference.result("himmelblau").solutions.is_empty());
+        a.pending = self.pending.map(|p| (p.labels, p.points));
+        a.component_rewards = self.component_rewards;
+        a.iteration = self.iteration;
+        a.evaluations = self.evaluations;
+        Ok(a)
     }
 }

@@ -1,0 +1,225 @@
+//! The saved form of a `dp-reps` run in state files (see [`crate::persist`]):
+//! what the run cannot recompute from its hyperparameters and box, with every
+//! index and size checked when it is read back.
+
+use super::explore::Candidate;
+use super::subpolicy::SubPolicy;
+use super::{Batch, DpReps, DpRepsParams, Group};
+use crate::error::{Error, Result};
+use crate::persist::check_points;
+use crate::problems::Bounds;
+use crate::search::ask_tell::Solution;
+use crate::search::gaussian::{GaussianSaved, GaussianSearch};
+use serde::{Deserialize, Serialize};
+
+/// The saved form of a [`DpReps`] run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DpRepsSaved {
+    params: DpRepsParams,
+    seed: u64,
+    bounds: Bounds,
+    sub_policies: Vec<SubPolicySaved>,
+    archive: Vec<Solution>,
+    candidates: Vec<CandidateSaved>,
+    pending: Option<BatchSaved>,
+    iteration: usize,
+    evaluations: usize,
+    explorations: usize,
+    empty_explorations: usize,
+    round_spawned: usize,
+}
+
+/// A live sub-policy.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SubPolicySaved {
+    distribution: GaussianSaved,
+    best_x: Vec<f64>,
+    best_reward: f64,
+    last_improved: usize,
+    spread: Option<f64>,
+}
+
+/// A candidate sub-policy and its hill-valley tests.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CandidateSaved {
+    sub_policy: SubPolicySaved,
+    tests: Vec<TestSaved>,
+    passed: usize,
+}
+
+/// One hill-valley test: the reference's reward and the probe points.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TestSaved {
+    reference_reward: f64,
+    probes: Vec<Vec<f64>>,
+}
+
+/// A pending batch: the points and what each part of them is for.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BatchSaved {
+    points: Vec<Vec<f64>>,
+    parts: Vec<PartSaved>,
+}
+
+/// A part of a pending batch: `len` points from `start`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+enum PartSaved {
+    /// An exploration batch.
+    Explore { start: usize, len: usize },
+    /// The samples of sub-policy `index`.
+    SubPolicy { index: usize, start: usize, len: usize },
+    /// The hill-valley probes of candidate `index`.
+    Probe { index: usize, start: usize, len: usize },
+}
+
+impl SubPolicySaved {
+    fn of(s: &SubPolicy) -> Self {
+        SubPolicySaved {
+            distribution: s.dist.saved(),
+            best_x: s.best_x.clone(),
+            best_reward: s.best_reward,
+            last_improved: s.last_improved,
+            spread: s.spread,
+        }
+    }
+
+    fn restore(self, a: &DpReps) -> Result<SubPolicy> {
+        check_points("dp-reps: a best sample", std::slice::from_ref(&self.best_x), a.bounds.dim())?;
+        Ok(SubPolicy {
+            dist: GaussianSearch::restore(self.distribution, a.bounds.clone(), a.params.max_resamples)?,
+            best_x: self.best_x,
+            best_reward: self.best_reward,
+            last_improved: self.last_improved,
+            spread: self.spread,
+        })
+    }
+}
+
+impl From<&DpReps> for DpRepsSaved {
+    fn from(a: &DpReps) -> Self {
+        DpRepsSaved {
+            params: a.params.clone(),
+            seed: a.seed,
+            bounds: a.bounds.clone(),
+            sub_policies: a.sub_policies.iter().map(SubPolicySaved::of).collect(),
+            archive: a.archive.clone(),
+            candidates: a
+                .candidates
+                .iter()
+                .map(|c| CandidateSaved {
+                    sub_policy: SubPolicySaved::of(&c.comp),
+                    tests: c
+                        .tests
+                        .iter()
+                        .map(|(r, probes)| TestSaved {
+                            reference_reward: *r,
+                            probes: probes.clone(),
+                        })
+                        .collect(),
+                    passed: c.passed,
+                })
+                .collect(),
+            pending: a.pending.as_ref().map(|b| BatchSaved {
+                points: b.points.clone(),
+                parts: b
+                    .groups
+                    .iter()
+                    .map(|&(g, start, len)| match g {
+                        Group::Explore => PartSaved::Explore { start, len },
+                        Group::SubPolicy(index) => PartSaved::SubPolicy { index, start, len },
+                        Group::Probe(index) => PartSaved::Probe { index, start, len },
+                    })
+                    .collect(),
+            }),
+            iteration: a.iteration,
+            evaluations: a.evaluations,
+            explorations: a.explorations,
+            empty_explorations: a.empty_explorations,
+            round_spawned: a.round_spawned,
+        }
+    }
+}
+
+impl DpRepsSaved {
+    /// The run, checked against its hyperparameters and box: every point of
+    /// the box's dimension, every part of the pending batch within it and
+    /// naming a sub-policy or candidate that exists.
+    pub fn restore(self) -> Result<DpReps> {
+        let d = self.bounds.dim();
+        let mut a = DpReps::new(self.params.validate(d)?, self.bounds, self.seed)?;
+        a.sub_policies = self
+            .sub_policies
+            .into_iter()
+            .map(|s| s.restore(&a))
+            .collect::<Result<_>>()?;
+        check_points(
+            "dp-reps: the archive",
+            &self.archive.iter().map(|s| s.x.clone()).collect::<Vec<_>>(),
+            d,
+        )?;
+        a.archive = self.archive;
+        let mut candidates = Vec::with_capacity(self.candidates.len());
+        for c in self.candidates {
+            if c.passed >= c.tests.len() {
+                return Err(Error::input(
+                    "dp-reps: a candidate has passed all its hill-valley tests but is still a candidate",
+                ));
+            }
+            for t in &c.tests {
+                check_points("dp-reps: hill-valley probes", &t.probes, d)?;
+            }
+            candidates.push(Candidate {
+                comp: c.sub_policy.restore(&a)?,
+                tests: c
+                    .tests
+                    .into_iter()
+                    .map(|t| (t.reference_reward, t.probes))
+                    .collect(),
+                passed: c.passed,
+            });
+        }
+        a.candidates = candidates;
+        if let Some(b) = self.pending {
+            check_points("dp-reps: the pending batch", &b.points, d)?;
+            let mut groups = Vec::with_capacity(b.parts.len());
+            for p in b.parts {
+                let (g, start, len) = match p {
+                    PartSaved::Explore { start, len } => (Group::Explore, start, len),
+                    PartSaved::SubPolicy { index, start, len } if index < a.sub_policies.len() => {
+                        (Group::SubPolicy(index), start, len)
+                    }
+                    PartSaved::Probe { index, start, len } if index < a.candidates.len() => {
+                        (Group::Probe(index), start, len)
+                    }
+                    _ => {
+                        return Err(Error::input(
+                            "dp-reps: a part of the pending batch names a sub-policy or candidate that does not exist",
+                        ));
+                    }
+                };
+                if start.checked_add(len).is_none_or(|end| end > b.points.len()) {
+                    return Err(Error::input(
+                        "dp-reps: a part of the pending batch lies outside its points",
+                    ));
+                }
+                groups.push((g, start, len));
+            }
+            a.pending = Some(Batch {
+                points: b.points,
+                groups,
+            });
+        }
+        a.iteration = self.iteration;
+        a.evaluations = self.evaluations;
+        a.explorations = self.explorations;
+        a.empty_explorations = self.empty_explorations;
+        a.round_spawned = self.round_spawned;
+        Ok(a)
+    }
+}
