@@ -2,14 +2,17 @@
 //! atomically. Text uses the DejaVu Sans font embedded in the binary
 //! (`assets/DejaVuSans.ttf`, Bitstream Vera licence, see `assets/DejaVuSans-LICENSE.txt`).
 
-use crate::io::write_atomic_with;
+pub mod landscape;
+pub mod robot;
+
+use crate::write::write_atomic_with;
 use anyhow::{Result, anyhow};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
 use std::sync::Once;
 
-static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+static FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
 
 /// Registers the embedded font as "sans-serif" (once).
 fn register_font() {
@@ -70,7 +73,7 @@ pub fn save(path: &Path, fig: &impl Figure) -> Result<()> {
             fig.draw(&root)?;
             root.present().pr()?;
         }
-        crate::io::write_bytes(path, s.as_bytes())
+        crate::write::write_bytes(path, s.as_bytes())
     } else {
         let ext_ok = path
             .extension()

@@ -2,7 +2,7 @@
 //! inline SVG, tables, the configuration, the version of infimix and the seed.
 //! It needs no other file, no script and no network to be read.
 
-use crate::plot::{self, Band, Figure, Panel, TraceFigure, colour};
+use crate::figures::{self as plot, Band, Figure, Panel, TraceFigure, colour};
 use anyhow::{Context as _, Result};
 use infimix::search::ask_tell::IterationDiagnostics;
 use std::fmt::Write as _;
@@ -137,7 +137,7 @@ impl Report {
 
     /// Writes the report to `path` (atomically).
     pub fn write(&self, path: &Path) -> Result<()> {
-        crate::io::write_bytes(path, self.html().as_bytes())
+        crate::write::write_bytes(path, self.html().as_bytes())
     }
 }
 

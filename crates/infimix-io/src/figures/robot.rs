@@ -2,7 +2,7 @@
 //! each other, and the point mass's trajectories over the obstacles; one panel
 //! per algorithm, coloured by solution class.
 
-use crate::plot::{Figure, colour};
+use super::{Figure, colour};
 use anyhow::{Result, anyhow};
 use plotters::coord::Shift;
 use plotters::prelude::*;

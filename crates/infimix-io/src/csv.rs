@@ -1,13 +1,8 @@
-//! Files in and out: CSV points and weights with line-numbered errors, labels,
-//! JSON and text outputs, all written atomically.
-//!
-//! Every output goes to a temporary file in the destination's directory that is
-//! renamed over the destination only once it is complete, so an error (or a
-//! crash) never leaves a half-written or corrupted file behind.
+//! CSV files: points and weights read with line-numbered errors, rewards read
+//! one per line, points and labels written (atomically, [`crate::write`]).
 
 use anyhow::{Context as _, Result, anyhow, bail};
-use serde::Serialize;
-use std::io::Write;
+use crate::write::write_bytes;
 use std::path::Path;
 
 /// Points read from a CSV file: n rows of d numbers.
@@ -219,53 +214,6 @@ pub fn read_weights(path: &Path, n: usize, data_path: &Path) -> Result<Vec<f64>>
     Ok(weights)
 }
 
-/// Calls `write` with the path of a fresh temporary file in `path`'s directory
-/// (with the same extension), then renames it over `path`. On error the
-/// temporary file is removed and `path` is untouched.
-pub fn write_atomic_with(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
-    let suffix = path
-        .extension()
-        .map(|e| format!(".{}", e.to_string_lossy()))
-        .unwrap_or_default();
-    let mut builder = tempfile::Builder::new();
-    builder.prefix(".infimix-").suffix(&suffix);
-    // An ordinary new file (0o666 less the umask), not tempfile's private 0o600.
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        builder.permissions(std::fs::Permissions::from_mode(0o666));
-    }
-    let tmp = builder.tempfile_in(dir).with_context(|| {
-        format!(
-            "cannot create a temporary file in {} to write {}",
-            dir.display(),
-            path.display()
-        )
-    })?;
-    write(tmp.path()).with_context(|| format!("cannot write {}", path.display()))?;
-    // Replacing a file keeps its permissions.
-    if let Ok(meta) = std::fs::metadata(path) {
-        std::fs::set_permissions(tmp.path(), meta.permissions()).ok();
-    }
-    tmp.persist(path)
-        .map_err(|e| anyhow!("cannot write {}: {}", path.display(), e.error))?;
-    Ok(())
-}
-
-/// Writes `bytes` to `path` atomically.
-pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<()> {
-    write_atomic_with(path, |tmp| {
-        let mut f = std::fs::File::create(tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        Ok(())
-    })
-}
-
 /// Writes one integer label per line, in input order.
 pub fn write_labels(path: &Path, labels: &[usize]) -> Result<()> {
     let mut s = String::with_capacity(labels.len() * 3);
@@ -273,13 +221,6 @@ pub fn write_labels(path: &Path, labels: &[usize]) -> Result<()> {
         s.push_str(&l.to_string());
         s.push('\n');
     }
-    write_bytes(path, s.as_bytes())
-}
-
-/// Writes `value` as pretty-printed JSON (with a final newline).
-pub fn write_json<T: Serialize + ?Sized>(path: &Path, value: &T) -> Result<()> {
-    let mut s = serde_json::to_string_pretty(value)?;
-    s.push('\n');
     write_bytes(path, s.as_bytes())
 }
 
@@ -294,9 +235,69 @@ pub fn write_csv(path: &Path, header: &[&str], rows: &[Vec<String>]) -> Result<(
     write_bytes(path, &bytes)
 }
 
+/// Reads one reward per line from `bytes` for a batch of `expected` points;
+/// `origin` names the file in errors. Blank lines are skipped; every other
+/// line must hold exactly one finite number. Errors name the line.
+pub fn parse_rewards(bytes: &[u8], origin: &str, expected: usize) -> Result<Vec<f64>> {
+    let text = std::str::from_utf8(bytes)
+        .map_err(|e| anyhow!("{origin}: a reward file must be text ({e})"))?;
+    let mut rewards = Vec::with_capacity(expected);
+    let mut last_line = 0;
+    for (i, raw) in text.lines().enumerate() {
+        let line = i + 1;
+        let field = raw.trim();
+        if field.is_empty() {
+            continue;
+        }
+        last_line = line;
+        if field.contains(',') || field.split_whitespace().count() > 1 {
+            bail!(
+                "{origin}: line {line} holds more than one value ({field:?}); give one reward per line"
+            );
+        }
+        let v: f64 = field.parse().map_err(|_| {
+            anyhow!("{origin}: line {line}: {field:?} is not a number; give one reward per line")
+        })?;
+        if !v.is_finite() {
+            bail!(
+                "{origin}: line {line}: {field} is not a finite number; every reward must be finite \
+                 (give a very bad but finite reward for a failed evaluation)"
+            );
+        }
+        if rewards.len() == expected {
+            bail!(
+                "{origin}: line {line}: more rewards than the {expected} points of the batch; \
+                 give exactly one reward per asked point"
+            );
+        }
+        rewards.push(v);
+    }
+    if rewards.len() != expected {
+        bail!(
+            "{origin}: {} rewards (the last on line {last_line}) for the {expected} points of the \
+             batch; give exactly one reward per asked point, in the order they were asked",
+            rewards.len()
+        );
+    }
+    Ok(rewards)
+}
+
+/// Formats a point as one CSV row with 17 significant digits per value.
+pub fn csv_row(x: &[f64]) -> String {
+    let mut s = String::with_capacity(x.len() * 24);
+    for (j, v) in x.iter().enumerate() {
+        if j > 0 {
+            s.push(',');
+        }
+        s.push_str(&format!("{v:.16e}"));
+    }
+    s
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::io::Write;
 
     fn file(content: &str) -> tempfile::NamedTempFile {
         let mut f = tempfile::NamedTempFile::new().unwrap();
@@ -356,35 +357,35 @@ mod tests {
             assert!(e.contains(needle), "{content:?}: {e}");
         }
     }
-
     #[test]
-    fn atomic_write_leaves_old_file_on_error() {
-        let dir = tempfile::tempdir().unwrap();
-        let p = dir.path().join("out.txt");
-        write_bytes(&p, b"old").unwrap();
-        let r = write_atomic_with(&p, |tmp| {
-            std::fs::write(tmp, b"partial")?;
-            bail!("boom")
-        });
-        assert!(r.is_err());
-        assert_eq!(std::fs::read(&p).unwrap(), b"old");
-        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    fn rewards_are_checked_line_by_line() {
+        assert_eq!(
+            parse_rewards(b"1\n-2.5e3\n\n", "r.csv", 2).unwrap(),
+            vec![1.0, -2500.0]
+        );
+        for (text, needle) in [
+            ("1\n", "1 rewards (the last on line 1) for the 2 points"),
+            ("1\n2\n3\n", "line 3: more rewards"),
+            ("1\nabc\n", "line 2: \"abc\" is not a number"),
+            ("1\nNaN\n", "line 2: NaN is not a finite"),
+            ("inf\n2\n", "line 1: inf is not a finite"),
+            ("1,2\n3\n", "line 1 holds more than one value"),
+            ("1 2\n3\n", "line 1 holds more than one value"),
+        ] {
+            let e = format!(
+                "{:#}",
+                parse_rewards(text.as_bytes(), "r.csv", 2).unwrap_err()
+            );
+            assert!(e.contains(needle), "{text:?}: {e}");
+        }
     }
 
-    #[cfg(unix)]
     #[test]
-    fn new_outputs_are_not_private() {
-        use std::os::unix::fs::PermissionsExt;
-        let dir = tempfile::tempdir().unwrap();
-        let p = dir.path().join("out.txt");
-        write_bytes(&p, b"x").unwrap();
-        let mode = std::fs::metadata(&p).unwrap().permissions().mode();
-        // Whatever the umask, the owner can read and write and the mode is not
-        // tempfile's 0o600 unless the umask says so.
-        assert_eq!(mode & 0o600, 0o600);
-        std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o640)).unwrap();
-        write_bytes(&p, b"y").unwrap();
-        let mode = std::fs::metadata(&p).unwrap().permissions().mode();
-        assert_eq!(mode & 0o777, 0o640);
+    fn rows_have_17_significant_digits() {
+        let x = [0.1, -3.0e-300, 1.0 / 3.0];
+        let row = csv_row(&x);
+        let back: Vec<f64> = row.split(',').map(|f| f.parse().unwrap()).collect();
+        assert_eq!(back, x);
+        assert_eq!(row.split(',').next().unwrap(), "1.0000000000000001e-1");
     }
 }

@@ -2,7 +2,7 @@
 //! contours, the samples, the search distribution's components (2-sigma
 //! ellipses), the solutions found and the known optima; one panel per snapshot.
 
-use crate::plot::{Figure, colour};
+use super::{Figure, colour};
 use anyhow::{Result, anyhow};
 use infimix::problems::Problem;
 use infimix::search::ask_tell::ComponentView;

@@ -1,0 +1,19 @@
+//! The files of infimix: everything it reads from or writes to the outside,
+//! so that the library stays free of files and terminals and every front end
+//! (the `infimix` command line, the experiments, the fuzz targets) reads and
+//! writes them the same way.
+//!
+//! - [`write`]: atomic (and, for state files, durable) replacement of outputs;
+//! - [`state`]: state files of ask/tell runs and checkpoints on disk, and the
+//!   checkpoints of commands made of many runs;
+//! - [`run_file`]: TOML run files;
+//! - [`csv`]: points, weights, rewards and labels;
+//! - [`figures`]: PNG and SVG figures (plotters, with an embedded font);
+//! - [`report`]: self-contained HTML reports with the figures inline.
+
+pub mod csv;
+pub mod figures;
+pub mod report;
+pub mod run_file;
+pub mod state;
+pub mod write;
