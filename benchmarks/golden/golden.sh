@@ -55,10 +55,13 @@ while :; do
   i=$((i + 1))
 done
 "$bin" --quiet status --state "$state" --json >"$out/asktell/status.json"
-# The state file's format may change (it is a schema of its own); what it holds may not.
+# The state file's format may change (it is a schema of its own); what it holds
+# may not: its status is compared, and the file is kept for a cross-version check
+# (`infimix status` of one binary on the other's file).
 mv "$state" "$out/asktell/final-state.json.raw"
 
 python3 "$strip" "$out"
+rm -f "$out"/*/checkpoint.cbor
 
 # The experiments, at small sizes (their JSON and CSV outputs).
 if [ -z "${GOLDEN_NO_EXPERIMENTS:-}" ]; then
@@ -73,5 +76,6 @@ if [ -z "${GOLDEN_NO_EXPERIMENTS:-}" ]; then
   "$bin" --quiet experiment robot-skills --seeds 2 --tasks arm-reach,via-obstacle \
     --out "$e/robot-skills" >/dev/null
   find "$e" \( -name checkpoint.json -o -name '*.html' -o -name '*.png' -o -name '*.md' \) -delete
-  python3 "$strip" "$e"
+  find "$e" -name checkpoint.cbor -delete
+  python3 "$strip" "$e" "$out"
 fi

@@ -1,4 +1,5 @@
-"""Removes wall-clock fields from the JSON and CSV outputs of golden.sh, in place."""
+"""Removes wall-clock fields from the JSON and CSV outputs of golden.sh, and
+writes the output directory's own path as OUT, in place."""
 import csv
 import json
 import pathlib
@@ -17,10 +18,13 @@ def strip(v):
         return {k: strip(x) for k, x in v.items() if not timing(k)}
     if isinstance(v, list):
         return [strip(x) for x in v]
+    if isinstance(v, str):
+        return v.replace(OUT, "OUT")
     return v
 
 
 root = pathlib.Path(sys.argv[1])
+OUT = str(pathlib.Path(sys.argv[2] if len(sys.argv) > 2 else sys.argv[1]).resolve())
 for p in root.rglob("*.json"):
     p.write_text(json.dumps(strip(json.loads(p.read_text())), indent=1, sort_keys=True) + "\n")
 for p in root.rglob("*.csv"):

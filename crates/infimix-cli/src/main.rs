@@ -1,17 +1,12 @@
-//! The `infimix` command-line tool.
-//!
-//! One module per command under `commands/`; shared helpers for files
-//! ([`io`]), figures ([`plot`]) and progress bars ([`progress`]).
+//! The `infimix` command-line tool: a thin shell over the library crates.
+//! `main` parses the arguments; each command (one module under `commands/`)
+//! turns its flags into the library's configuration and calls the library
+//! (`infimix`), the file readers and writers (`infimix-io`) or the
+//! experiments (`infimix-experiments`).
 
 mod commands;
 mod fit;
-mod io;
-mod landscape;
-mod plot;
 mod progress;
-mod report;
-mod robot_plot;
-mod state_file;
 
 use clap::{Parser, Subcommand};
 
@@ -30,12 +25,12 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
-    // Each command's help text lives with its arguments, in its own module.
+    // Each command's help text lives with its arguments.
     Cluster(commands::cluster::Args),
     /// Benchmarks that write figures (the CEC 2013 niching benchmark).
     #[command(subcommand)]
     Bench(commands::bench::Bench),
-    Demo(commands::demo::Args),
+    Demo(infimix_experiments::demo::Args),
     Eval(commands::eval::Args),
     Solve(commands::solve::Args),
     Init(commands::asktell::InitArgs),
@@ -51,10 +46,11 @@ fn main() -> std::process::ExitCode {
     restore_sigpipe();
     let cli = Cli::parse();
     let ctx = commands::Context { quiet: cli.quiet };
+    let bars = progress::Bars { quiet: cli.quiet };
     let result = match cli.command {
         Command::Cluster(args) => commands::cluster::run(&ctx, args),
         Command::Bench(b) => commands::bench::run(&ctx, b),
-        Command::Demo(args) => commands::demo::run(&ctx, args),
+        Command::Demo(args) => infimix_experiments::demo::run(&args, &bars),
         Command::Eval(args) => commands::eval::run(&ctx, args),
         Command::Solve(args) => commands::solve::run(&ctx, args),
         Command::Init(args) => commands::asktell::run_init(&ctx, args),

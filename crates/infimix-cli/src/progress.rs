@@ -34,3 +34,33 @@ pub fn spinner(what: &str, quiet: bool) -> ProgressBar {
     pb.enable_steady_tick(std::time::Duration::from_millis(120));
     pb
 }
+
+/// The command line's progress bars for the experiments.
+pub struct Bars {
+    /// Hide them.
+    pub quiet: bool,
+}
+
+impl infimix_experiments::Reporter for Bars {
+    fn bar(&self, len: u64, what: &str) -> Box<dyn infimix_experiments::Progress> {
+        Box::new(Bar(bar(len, what, self.quiet)))
+    }
+}
+
+/// An indicatif bar as the experiments' [`infimix_experiments::Progress`].
+pub struct Bar(pub ProgressBar);
+
+impl infimix_experiments::Progress for Bar {
+    fn set_position(&self, pos: u64) {
+        self.0.set_position(pos);
+    }
+    fn inc(&self, n: u64) {
+        self.0.inc(n);
+    }
+    fn set_message(&self, msg: String) {
+        self.0.set_message(msg);
+    }
+    fn finish(&self) {
+        self.0.finish_and_clear();
+    }
+}

@@ -14,16 +14,18 @@
 //! it was.
 
 use super::Context;
-use crate::state_file::{
-    self, StateFile, csv_row, parse_rewards, read_run_file, read_state, write_state,
-};
 use anyhow::{Context as _, Result, anyhow, bail};
 use clap::Parser;
+use infimix::persist::StateFile;
 use infimix::problems::Bounds;
-use infimix::problems::registry::{PROBLEM_NAMES, by_name, default_budget};
-use infimix::search::ask_tell::AskTell;
-use infimix::search::config::{BoundsConfig, DEFAULT_BUDGET, RunConfig};
-use infimix::search::state::{AlgorithmParams, Session, describe_stop};
+use infimix::problems::registry::{PROBLEM_NAMES, by_name};
+use infimix::search::ask_tell::{AskTell, StopReason};
+use infimix::search::config::{BoundsConfig, DEFAULT_BUDGET, RunConfig, RunSpec};
+use infimix::search::session::Session;
+use infimix_io::csv::{csv_row, parse_rewards};
+use infimix_io::run_file::read_run_file;
+use infimix_io::state::{read_state, write_state};
+use infimix_io::write::write_text_durably;
 use serde::Serialize;
 use std::io::Read as _;
 use std::path::{Path, PathBuf};
@@ -151,82 +153,56 @@ fn expand(values: &[f64], d: usize, what: &str) -> Result<Vec<f64>> {
 }
 
 /// The effective configuration and box of `init`: flags over the run file
-/// over the defaults.
+/// over the defaults. The box: --lower/--upper, else the run file's [bounds],
+/// else the problem's.
 pub fn init_config(args: &InitArgs) -> Result<(RunConfig, Bounds)> {
-    let (mut config, has_algorithm) = match &args.config {
-        Some(p) => {
-            let f = read_run_file(p)?;
-            (f.config, f.has_algorithm)
-        }
-        None => (RunConfig::default(), false),
+    let file = match &args.config {
+        Some(p) => read_run_file(p)?,
+        None => RunSpec::default(),
     };
-    if let Some(p) = &args.problem {
-        config.problem = Some(p.clone());
-    }
-    if let Some(name) = &args.algo {
-        if has_algorithm && config.algorithm.name() != name.split(':').next().unwrap_or(name) {
-            bail!(
-                "--algo {name} conflicts with the run file's [algorithm] name = \"{}\"; give one",
-                config.algorithm.name()
-            );
-        }
-        if !has_algorithm {
-            config.algorithm =
-                AlgorithmParams::from_name(name).map_err(|e| anyhow!("--algo {name}: {e}"))?;
-        }
-    }
-    if let Some(s) = args.seed {
-        config.seed = s;
-    }
-    if let Some(b) = args.budget {
-        config.budget = Some(b);
-    }
-    if args.full_budget {
-        config.full_budget = true;
-    }
-    // The box: flags, then the run file's [bounds], then the problem's.
-    let problem_box = || -> Result<Option<Bounds>> {
-        match &config.problem {
-            Some(name) => {
-                let p = by_name(name, args.cec_data.as_deref())
-                    .with_context(|| format!("problem {name} (choose one of: {PROBLEM_NAMES})"))?;
-                Ok(Some(p.bounds().clone()))
-            }
-            None => Ok(None),
-        }
-    };
-    let bounds = match (&args.lower, &args.upper) {
+    let bounds_flags = match (&args.lower, &args.upper) {
         (Some(lo), Some(hi)) => {
             let d = args.dim.unwrap_or(lo.len().max(hi.len()));
-            Bounds::new(expand(lo, d, "lower")?, expand(hi, d, "upper")?)
-                .map_err(|e| anyhow!("--lower/--upper: {e}"))?
+            let b = Bounds::new(expand(lo, d, "lower")?, expand(hi, d, "upper")?)
+                .map_err(|e| anyhow!("--lower/--upper: {e}"))?;
+            Some(BoundsConfig::from(&b))
         }
-        (None, None) => match (&config.bounds, problem_box()?) {
-            (Some(b), _) => b.to_bounds()?,
-            (None, Some(b)) => b,
-            (None, None) => bail!(
-                "give the search box: --lower and --upper (with --dim), or --problem NAME, or \
-                 [bounds] in the run file"
-            ),
-        },
+        (None, None) => None,
         _ => bail!("give both --lower and --upper"),
+    };
+    let flags = RunSpec {
+        problem: args.problem.clone(),
+        seed: args.seed,
+        budget: args.budget,
+        full_budget: args.full_budget.then_some(true),
+        bounds: bounds_flags,
+        algorithm: args.algo.clone(),
+        ..RunSpec::default()
+    };
+    let mut config = flags.over(file)?.resolve()?;
+    let problem_box = match &config.problem {
+        Some(name) => Some(
+            by_name(name, args.cec_data.as_deref())
+                .with_context(|| format!("problem {name} (choose one of: {PROBLEM_NAMES})"))?
+                .bounds()
+                .clone(),
+        ),
+        None => None,
+    };
+    let bounds = match (&config.bounds, problem_box) {
+        (Some(b), _) => b.to_bounds()?,
+        (None, Some(b)) => b,
+        (None, None) => bail!(
+            "give the search box: --lower and --upper (with --dim), or --problem NAME, or \
+             [bounds] in the run file"
+        ),
     };
     if let Some(d) = args.dim
         && d != bounds.dim()
     {
         bail!("--dim is {d} but the bounds have {} values", bounds.dim());
     }
-    if config.budget.is_none() {
-        config.budget = Some(match &config.problem {
-            Some(p) => default_budget(p),
-            None => DEFAULT_BUDGET,
-        });
-    }
-    config.bounds = Some(BoundsConfig {
-        lower: bounds.lower.clone(),
-        upper: bounds.upper.clone(),
-    });
-    config.algorithm = config.algorithm_params();
+    config.bounds = Some(BoundsConfig::from(&bounds));
     config.validate()?;
     Ok((config, bounds))
 }
@@ -269,7 +245,7 @@ pub fn run_init(_ctx: &Context, args: InitArgs) -> Result<()> {
 fn save_if_changed(path: &Path, old_text: &str, state: &StateFile) -> Result<()> {
     let text = state.to_text()?;
     if text != old_text {
-        state_file::write_text_durably(path, &text)?;
+        write_text_durably(path, &text)?;
     }
     Ok(())
 }
@@ -295,13 +271,13 @@ pub fn run_ask(_ctx: &Context, args: AskArgs) -> Result<()> {
     if batch.is_empty() {
         eprintln!(
             "the run has finished ({}); {} evaluations in {} iterations",
-            describe_stop(state.session.stop_reasons()),
+            StopReason::describe_all(state.session.stop_reasons()),
             state.session.evaluations(),
             state.session.iterations()
         );
     }
     match &args.output {
-        Some(p) => crate::io::write_bytes(p, out.as_bytes())?,
+        Some(p) => infimix_io::write::write_bytes(p, out.as_bytes())?,
         None => {
             use std::io::Write as _;
             let mut so = std::io::stdout().lock();
@@ -319,7 +295,7 @@ pub fn run_tell(_ctx: &Context, args: TellArgs) -> Result<()> {
             bail!(
                 "{}: the run has finished ({}); there is no batch to tell",
                 args.state.display(),
-                describe_stop(state.session.stop_reasons())
+                StopReason::describe_all(state.session.stop_reasons())
             );
         }
         bail!(
@@ -366,7 +342,7 @@ pub struct Status {
     pub iteration: usize,
     pub evaluations: usize,
     pub finished: bool,
-    pub stop_reasons: Vec<infimix::search::ask_tell::StopReason>,
+    pub stop_reasons: Vec<StopReason>,
     /// The stop reasons in words (empty while the run goes on).
     pub why: String,
     /// The number of points asked and not told yet.
@@ -389,7 +365,7 @@ pub fn status_of(state: &StateFile) -> Status {
         evaluations: s.evaluations(),
         finished: s.is_finished(),
         stop_reasons: s.stop_reasons().to_vec(),
-        why: describe_stop(s.stop_reasons()),
+        why: StopReason::describe_all(s.stop_reasons()),
         pending: s.pending(),
         solutions: s
             .solutions()

@@ -3,8 +3,9 @@
 
 use super::Context;
 use crate::fit::run_chain;
-use crate::io::{self, Points};
-use crate::plot::{self, ClusterScatter, Ellipse};
+use infimix_io::csv::{self as io, Points};
+use infimix_io::write;
+use infimix_io::figures::{self as plot, ClusterScatter, Ellipse};
 use crate::progress;
 use anyhow::{Context as _, Result, bail};
 use clap::{Parser, ValueEnum};
@@ -491,7 +492,7 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
             fit: fit.info,
             components: components(&fit.mixture),
         };
-        io::write_json(path, &model)?;
+        write::write_json(path, &model)?;
     }
     if let Some(path) = &args.plot {
         let title = format!(

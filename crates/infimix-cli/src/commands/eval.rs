@@ -1,7 +1,7 @@
 //! `infimix eval`: evaluate a built-in problem at given points.
 
 use super::Context;
-use crate::io;
+use infimix_io::csv as io;
 use anyhow::{Context as _, Result, bail};
 use clap::Parser;
 use infimix::problems::registry::{PROBLEM_NAMES, by_name};

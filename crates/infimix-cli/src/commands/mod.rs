@@ -3,7 +3,6 @@
 pub mod asktell;
 pub mod bench;
 pub mod cluster;
-pub mod demo;
 pub mod eval;
 pub mod experiment;
 pub mod solve;
@@ -13,4 +12,11 @@ pub mod solve;
 pub struct Context {
     /// Hide progress bars.
     pub quiet: bool,
+}
+
+impl Context {
+    /// The progress bars of the experiments.
+    pub fn bars(&self) -> crate::progress::Bars {
+        crate::progress::Bars { quiet: self.quiet }
+    }
 }

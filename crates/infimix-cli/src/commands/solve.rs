@@ -2,39 +2,38 @@
 //! every solution it found.
 
 use super::Context;
-use crate::landscape::{Landscape, Snapshot};
-use crate::{io, plot, progress};
+use crate::progress;
 use anyhow::{Context as _, Result, bail};
 use clap::Parser;
+use infimix::linalg::euclidean;
+use infimix::persist::StateFile;
 use infimix::problems::Problem;
-use infimix::problems::registry::{PROBLEM_NAMES, by_name, default_budget};
-use infimix::search::algorithms::{ALGORITHMS, build};
-use infimix::search::ask_tell::{AskTell, ComponentView, Solution, StopReason};
-use infimix::search::config::RunConfig;
-use infimix::search::driver::{RunOptions, RunResult, run_with_observer};
-use infimix::search::state::{AlgorithmParams, Session};
-use rayon::prelude::*;
+use infimix::problems::registry::{PROBLEM_NAMES, by_name};
+use infimix::search::ask_tell::{AskTell, IterationDiagnostics, Solution, StopReason};
+use infimix::search::config::{RunConfig, RunSpec};
+use infimix::search::registry;
+use infimix::search::session::{ProblemEvaluator, Session, TellOutcome};
+use infimix_io::figures as plot;
+use infimix_io::figures::landscape::{Landscape, Snapshot};
+use infimix_io::run_file::{config_to_toml, read_run_file};
+use infimix_io::state::{read_state, write_state};
+use infimix_io::{csv, write};
 use serde::Serialize;
+use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
 /// Arguments of `infimix solve`.
 #[derive(Debug, Parser)]
 #[command(
     about = "Find every good solution of a built-in problem",
-    long_about = "Run a policy-search algorithm on a built-in problem and print the distinct \
-solutions it found (rewards are maximised).\n\n\
-Problems: himmelblau, himmelblau-variant:SEED, camel, cec2013:P (P = 1..20; 11..20 need \
---cec-data).\nAlgorithms: dp-reps (default: infinite-mixture REPS, finds every optimum), \
-dp-reps-thesis (the thesis as written), reps (one Gaussian).\n\n\
-Example:\n  infimix solve --problem himmelblau --seed 1 --json run.json --plot run.png"
+    long_about = long_about()
 )]
 pub struct Args {
     /// The problem (see above). Default: the run file's, else himmelblau.
     #[arg(long, short)]
     pub problem: Option<String>,
 
-    /// The algorithm: dp-reps, dp-reps-thesis or reps. Default: the run file's,
-    /// else dp-reps.
+    /// The algorithm or preset (see above). Default: the run file's, else dp-reps.
     #[arg(long, short)]
     pub algo: Option<String>,
 
@@ -133,36 +132,32 @@ pub struct SolutionOut {
     pub reward: f64,
 }
 
-/// Builds a thread pool of `threads` workers (or the default pool).
-pub fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
-    let mut b = rayon::ThreadPoolBuilder::new();
-    if let Some(t) = threads {
-        if t == 0 {
-            bail!("--threads must be at least 1");
-        }
-        b = b.num_threads(t);
-    }
-    b.build().context("could not start the worker threads")
+/// The long help: the problems and the algorithms of the registry.
+fn long_about() -> String {
+    format!(
+        "Run a policy-search algorithm on a built-in problem and print the distinct solutions it \
+found (rewards are maximised).\n\nProblems: {PROBLEM_NAMES} (cec2013:11..20 need --cec-data).\n\n\
+Algorithms (--algo, or name = \"...\" in a run file's [algorithm] table):\n{}\n\
+Example:\n  infimix solve --problem himmelblau --seed 1 --json run.json --plot run.png",
+        registry::help()
+    )
+}
+
+/// The distance from `x` to the nearest known optimum of `problem`, if it has any.
+fn nearest_optimum(problem: &dyn Problem, x: &[f64]) -> Option<f64> {
+    problem.known_optima().and_then(|o| {
+        o.iter()
+            .map(|o| euclidean(o, x))
+            .min_by(|a, b| a.total_cmp(b))
+    })
 }
 
 /// Prints the solutions as a table, with the nearest known optimum if any.
 pub fn print_solutions(problem: &dyn Problem, solutions: &[Solution]) {
-    let optima = problem.known_optima();
     println!("{} solution(s), best first:", solutions.len());
     for (i, s) in solutions.iter().enumerate() {
         let x: Vec<String> = s.x.iter().map(|v| format!("{v:>12.8}")).collect();
-        let near = optima.as_ref().and_then(|o| {
-            o.iter()
-                .map(|o| {
-                    o.iter()
-                        .zip(&s.x)
-                        .map(|(a, b)| (a - b).powi(2))
-                        .sum::<f64>()
-                        .sqrt()
-                })
-                .min_by(|a, b| a.total_cmp(b))
-        });
-        match near {
+        match nearest_optimum(problem, &s.x) {
             Some(dist) => println!(
                 "  {i:>3}  x = [{}]  reward = {:>13.6e}  distance to nearest optimum = {dist:.2e}",
                 x.join(", "),
@@ -177,163 +172,75 @@ pub fn print_solutions(problem: &dyn Problem, solutions: &[Solution]) {
     }
 }
 
-/// The effective configuration of a `solve`: flags over the run file over the
-/// defaults, with the budget resolved. The second value says whether the
-/// algorithm must come from [`AlgorithmParams`] (a run file chose it, or
-/// the run is printed or checkpointed); otherwise it is built by name.
-fn effective_config(args: &Args) -> Result<(RunConfig, bool)> {
-    let (mut config, has_algorithm) = match &args.config {
-        Some(p) => {
-            let f = crate::state_file::read_run_file(p)?;
-            (f.config, f.has_algorithm)
-        }
-        None => (RunConfig::default(), false),
+/// The effective configuration of a `solve`: the flags over the run file over
+/// the defaults (the problem defaults to himmelblau).
+fn effective_config(args: &Args) -> Result<RunConfig> {
+    let file = match &args.config {
+        Some(p) => read_run_file(p)?,
+        None => RunSpec::default(),
     };
-    if let Some(p) = &args.problem {
-        config.problem = Some(p.clone());
-    }
-    let problem = config
-        .problem
-        .get_or_insert_with(|| "himmelblau".to_string())
-        .clone();
-    if let Some(s) = args.seed {
-        config.seed = s;
-    }
-    if let Some(b) = args.budget {
-        config.budget = Some(b);
-    }
-    if args.full_budget {
-        config.full_budget = true;
-    }
-    if config.budget.is_none() {
-        config.budget = Some(default_budget(&problem));
-    }
-    let needs_params = has_algorithm || args.print_config || args.checkpoint.is_some();
-    if let Some(name) = &args.algo {
-        if has_algorithm && config.algorithm.name() != name.split(':').next().unwrap_or(name) {
-            bail!(
-                "--algo {name} conflicts with the run file's [algorithm] name = \"{}\"; give one",
-                config.algorithm.name()
-            );
-        }
-        if !has_algorithm {
-            match AlgorithmParams::from_name(name) {
-                Ok(p) => config.algorithm = p,
-                Err(e) if needs_params => {
-                    bail!(
-                        "--algo {name}: {e} (choose one of: {})",
-                        ALGORITHMS.join(", ")
-                    )
-                }
-                // Built by name below, as before run files existed.
-                Err(_) => {}
-            }
-        }
-    }
-    config.algorithm = config.algorithm_params();
-    config.validate()?;
-    Ok((config, needs_params || args.algo.is_none()))
-}
-
-/// A finished run, from the driver or from a session.
-struct Finished {
-    result: RunResult,
-    components: Vec<ComponentView>,
+    let flags = RunSpec {
+        problem: args.problem.clone(),
+        seed: args.seed,
+        budget: args.budget,
+        full_budget: args.full_budget.then_some(true),
+        algorithm: args.algo.clone(),
+        ..RunSpec::default()
+    };
+    let mut spec = flags.over(file)?;
+    spec.problem.get_or_insert_with(|| "himmelblau".to_string());
+    let what = match (&args.config, &args.algo) {
+        (Some(p), _) => format!("the run file {}", p.display()),
+        (None, Some(a)) => format!("--algo {a}"),
+        (None, None) => "the run".to_string(),
+    };
+    spec.resolve().with_context(|| what)
 }
 
 pub fn run(ctx: &Context, args: Args) -> Result<()> {
-    let (config, from_params) = effective_config(&args)?;
+    let config = effective_config(&args)?;
     if args.print_config {
         print!(
             "# infimix {} run file: `infimix solve --config FILE`. Keys left out take their\n\
              # documented defaults (some depend on the dimension).\n{}",
             env!("CARGO_PKG_VERSION"),
-            crate::state_file::config_to_toml(&config)?
+            config_to_toml(&config)?
         );
         return Ok(());
     }
     let problem_name = config.problem.clone().unwrap_or_default();
-    let algo_name = if from_params {
-        config.algorithm.name().to_string()
-    } else {
-        args.algo
-            .clone()
-            .unwrap_or_else(|| config.algorithm.name().to_string())
-    };
+    let algo_name = args
+        .algo
+        .clone()
+        .unwrap_or_else(|| config.algorithm.name().to_string());
     let problem = by_name(&problem_name, args.cec_data.as_deref())
         .with_context(|| format!("--problem {problem_name} (choose one of: {PROBLEM_NAMES})"))?;
-    let budget = config
-        .budget
-        .unwrap_or_else(|| default_budget(&problem_name));
-    if budget == 0 {
-        bail!("--budget must be at least 1");
-    }
-    let options = config.run_options(budget);
-    let bar = progress::bar(budget as u64, "evaluations", ctx.quiet);
-    let started = std::time::Instant::now();
-    let pool = pool(args.threads)?;
-    let finished = if let Some(path) = &args.checkpoint {
-        let mut session = open_checkpoint(path, args.resume, &config, problem.as_ref(), &options)?;
-        bar.set_position(session.evaluations() as u64);
-        pool.install(|| -> Result<()> {
-            loop {
-                let batch = session.ask()?;
-                if batch.is_empty() {
-                    return Ok(());
-                }
-                let rewards: Vec<f64> = batch.par_iter().map(|x| problem.evaluate(x)).collect();
-                session.tell_problem(problem.as_ref(), &batch, &rewards)?;
-                bar.set_position(session.evaluations() as u64);
-                let state = crate::state_file::StateFile::new(
-                    config.clone(),
-                    problem.bounds().clone(),
-                    session.clone(),
-                );
-                crate::state_file::write_state(path, &state)?;
-                // A test hook: slow the run down so that a test can kill it
-                // between checkpoints (tests/asktell.rs).
-                if let Some(ms) = std::env::var("INFIMIX_TEST_CHECKPOINT_DELAY_MS")
-                    .ok()
-                    .and_then(|v| v.parse::<u64>().ok())
-                {
-                    std::thread::sleep(std::time::Duration::from_millis(ms));
-                }
-            }
-        })
-        .with_context(|| format!("running {algo_name} on {problem_name}"))?;
-        Finished {
-            result: session.result(&problem.name()),
-            components: session.algorithm().components(),
-        }
-    } else {
-        let mut algo: Box<dyn AskTell> = if from_params {
-            Box::new(
-                config
-                    .algorithm_params()
-                    .build(problem.bounds().clone())
-                    .with_context(|| format!("algorithm {algo_name}"))?,
-            )
-        } else {
-            build(&algo_name, config.seed, problem.bounds().clone()).with_context(|| {
-                format!(
-                    "--algo {algo_name} (choose one of: {})",
-                    ALGORITHMS.join(", ")
-                )
-            })?
-        };
-        let result = pool.install(|| {
-            run_with_observer(algo.as_mut(), problem.as_ref(), &options, &mut |d| {
-                bar.set_position(d.evaluations as u64);
-            })
-        });
-        let result = result.with_context(|| format!("running {algo_name} on {problem_name}"))?;
-        Finished {
-            result,
-            components: algo.components(),
-        }
+    let bounds = config.search_box(Some(problem.bounds()))?;
+    let budget = config.budget_or(infimix::search::config::DEFAULT_BUDGET);
+    let pool = infimix_experiments::thread_pool(args.threads)?;
+    let mut session = match &args.checkpoint {
+        Some(path) => open_checkpoint(path, args.resume, &config, &bounds)?,
+        None => config
+            .new_session(bounds.clone())
+            .with_context(|| format!("algorithm {algo_name}"))?,
     };
+    let bar = progress::bar(budget as u64, "evaluations", ctx.quiet);
+    bar.set_position(session.evaluations() as u64);
+    let started = std::time::Instant::now();
+    // After every tell: the progress bar, and the checkpoint when asked for.
+    let mut observer = |s: &Session, _: &TellOutcome| -> infimix::Result<ControlFlow<()>> {
+        bar.set_position(s.evaluations() as u64);
+        if let Some(path) = &args.checkpoint {
+            let state = StateFile::new(config.clone(), bounds.clone(), s.clone());
+            write_state(path, &state).map_err(|e| infimix::Error::input(format!("{e:#}")))?;
+        }
+        Ok(ControlFlow::Continue(()))
+    };
+    pool.install(|| session.run(&mut ProblemEvaluator::parallel(problem.as_ref()), &mut observer))
+        .with_context(|| format!("running {algo_name} on {problem_name}"))?;
     bar.finish_and_clear();
-    let result = &finished.result;
+    let result = &session.result(&problem.name());
+    let components = session.algorithm().components();
     let seconds = started.elapsed().as_secs_f64();
     println!(
         "{} on {}: {} evaluations, {} iterations in {:.2} s, stopped: {:?}",
@@ -375,7 +282,7 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
             .collect(),
     };
     if let Some(path) = &args.json {
-        io::write_json(path, &report)?;
+        write::write_json(path, &report)?;
     }
     if let Some(path) = &args.csv {
         let d = problem.dim();
@@ -392,7 +299,7 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
                     .collect()
             })
             .collect();
-        io::write_csv(path, &header, &rows)?;
+        csv::write_csv(path, &header, &rows)?;
     }
     let landscape = |title: String| Landscape {
         title,
@@ -400,7 +307,7 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
         snapshots: vec![Snapshot {
             title: format!("after {} evaluations", result.evaluations),
             samples: Vec::new(),
-            components: finished.components.clone(),
+            components: components.clone(),
             solutions: result.solutions.iter().map(|s| [s.x[0], s.x[1]]).collect(),
         }],
     };
@@ -446,13 +353,7 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
 /// Opens the checkpoint of a run: continues it with `--resume` (after checking
 /// it belongs to this run), starts a new one otherwise (refusing to replace an
 /// existing file without `--resume`).
-fn open_checkpoint(
-    path: &Path,
-    resume: bool,
-    config: &RunConfig,
-    problem: &dyn Problem,
-    options: &RunOptions,
-) -> Result<Session> {
+fn open_checkpoint(path: &Path, resume: bool, config: &RunConfig, bounds: &infimix::problems::Bounds) -> Result<Session> {
     if path.exists() {
         if !resume {
             bail!(
@@ -460,17 +361,17 @@ fn open_checkpoint(
                 path.display()
             );
         }
-        let state = crate::state_file::read_state(path)?;
+        let state = read_state(path)?;
         if state.config != *config {
-            let mine = crate::state_file::config_to_toml(config)?;
-            let theirs = crate::state_file::config_to_toml(&state.config)?;
+            let mine = config_to_toml(config)?;
+            let theirs = config_to_toml(&state.config)?;
             bail!(
                 "the checkpoint {} holds another run; resume it with the same configuration or remove it.\n\
                  The checkpoint's run:\n{theirs}\nThis command's run:\n{mine}",
                 path.display()
             );
         }
-        if state.bounds != *problem.bounds() {
+        if state.bounds != *bounds {
             bail!(
                 "the checkpoint {} was written for another search box; remove it to start anew",
                 path.display()
@@ -478,11 +379,9 @@ fn open_checkpoint(
         }
         return Ok(state.session);
     }
-    let algo = config
-        .algorithm_params()
-        .build(problem.bounds().clone())
-        .with_context(|| format!("algorithm {}", config.algorithm.name()))?;
-    Ok(Session::new(algo, options.clone())?)
+    config
+        .new_session(bounds.clone())
+        .with_context(|| format!("algorithm {}", config.algorithm.name()))
 }
 
 /// Writes the HTML report of a run.
@@ -492,10 +391,10 @@ fn write_report(
     run: &RunReport,
     seconds: f64,
     problem: &dyn Problem,
-    figures: impl FnOnce(&mut crate::report::Report) -> Result<()>,
-    trace: &[infimix::search::ask_tell::IterationDiagnostics],
+    figures: impl FnOnce(&mut infimix_io::report::Report) -> Result<()>,
+    trace: &[IterationDiagnostics],
 ) -> Result<()> {
-    use crate::report::{Report, trace_figure};
+    use infimix_io::report::{Report, trace_figure};
     let mut r = Report::new(&format!(
         "infimix solve: {} on {}",
         run.algorithm, run.problem
@@ -509,7 +408,7 @@ fn write_report(
         ("iterations", run.iterations.to_string()),
         (
             "stopped",
-            infimix::search::state::describe_stop(&run.stop_reasons),
+            StopReason::describe_all(&run.stop_reasons),
         ),
         ("wall time", format!("{seconds:.2} s")),
     ]);
@@ -528,17 +427,7 @@ fn write_report(
         .map(|s| {
             let mut row: Vec<String> = s.x.iter().map(|v| format!("{v:.8}")).collect();
             row.push(format!("{:.6e}", s.reward));
-            if let Some(o) = &optima {
-                let near = o
-                    .iter()
-                    .map(|o| {
-                        o.iter()
-                            .zip(&s.x)
-                            .map(|(a, b)| (a - b).powi(2))
-                            .sum::<f64>()
-                            .sqrt()
-                    })
-                    .fold(f64::INFINITY, f64::min);
+            if let Some(near) = nearest_optimum(problem, &s.x) {
                 row.push(format!("{near:.2e}"));
             }
             row
@@ -558,6 +447,6 @@ fn write_report(
     }
     r.heading("Configuration");
     r.paragraph("The run file of this run (infimix solve --config FILE reruns it):");
-    r.code(&crate::state_file::config_to_toml(config)?);
+    r.code(&config_to_toml(config)?);
     r.write(path)
 }

@@ -26,6 +26,8 @@
 use std::cmp::Ordering;
 
 use crate::error::{Error, Result};
+use crate::linalg::euclidean;
+use crate::search::ask_tell::Solution;
 
 /// The five accuracy levels `epsilon` of the CEC 2013 niching benchmark,
 /// 1e-1 to 1e-5.
@@ -78,10 +80,6 @@ fn best_first(solutions: &[(Vec<f64>, f64)]) -> Vec<usize> {
     order
 }
 
-fn distance_squared(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum()
-}
-
 /// The niche seeds of a solution set (steps 1 and 2 of the module docs): the
 /// indices into `solutions` of the seeds, best first. `solutions` holds
 /// `(point, fitness)` pairs; `radius` is the niche radius `r`.
@@ -93,7 +91,7 @@ pub fn niche_seeds(solutions: &[(Vec<f64>, f64)], radius: f64) -> Result<Vec<usi
         let x = &solutions[i].0;
         let covered = seeds
             .iter()
-            .any(|&s| distance_squared(x, &solutions[s].0).sqrt() <= radius);
+            .any(|&s| euclidean(x, &solutions[s].0) <= radius);
         if !covered {
             seeds.push(i);
         }
@@ -144,6 +142,21 @@ pub fn count_global_optima(
     epsilon: f64,
 ) -> Result<usize> {
     Ok(found_global_optima(solutions, f_star, n_global_optima, radius, epsilon)?.len())
+}
+
+/// How many of the known `optima` a solution set reaches: an optimum is
+/// reached when some solution lies closer than `radius` to it with a reward of
+/// at least `min_reward` (the rewards are the solutions' own: pass re-evaluated
+/// ones where an algorithm reports estimates).
+pub fn optima_reached(optima: &[Vec<f64>], solutions: &[Solution], radius: f64, min_reward: f64) -> usize {
+    optima
+        .iter()
+        .filter(|o| {
+            solutions
+                .iter()
+                .any(|s| s.reward >= min_reward && euclidean(&s.x, o) < radius)
+        })
+        .count()
 }
 
 fn check_runs(found_per_run: &[usize], n_global_optima: usize) -> Result<()> {

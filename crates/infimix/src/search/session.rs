@@ -36,8 +36,9 @@
 //! evaluated, the algorithm's own [`AskTell::stop_reasons`] when
 //! [`RunOptions::stop_on_algorithm`] (the default), and
 //! [`StopReason::Requested`] when the observer stops the run. All reasons that
-//! hold when the run stops are reported. Once finished, `ask` returns an empty
-//! batch.
+//! hold when the run stops are reported. An algorithm that asks for no
+//! points ends the run with its own stop reasons. Once finished, `ask` returns
+//! an empty batch.
 
 use crate::error::{Error, Result, describe_non_finite};
 use crate::problems::Problem;
@@ -375,6 +376,14 @@ impl<A: AskTell> Session<A> {
         let d = self.algorithm.dim();
         let mut batch = self.algorithm.ask()?;
         if batch.is_empty() {
+            // An algorithm that has nothing more to ask ends the run, with the
+            // reasons it gives (even when the run does not stop on them).
+            let reasons = self.algorithm.stop_reasons();
+            if !reasons.is_empty() {
+                self.stop_reasons = reasons;
+                self.pending = None;
+                return Ok(Vec::new());
+            }
             return Err(Error::numerical(format!(
                 "{} asked for an empty batch at iteration {}",
                 self.algorithm.name(),
@@ -526,6 +535,22 @@ impl<A: AskTell> Session<A> {
             solutions: self.algorithm.solutions(),
         }
     }
+}
+
+/// Runs `algorithm` on `problem` to the end under `options`, evaluating the
+/// batches one point after the other, and calling `observer` after every tell;
+/// returns the session (for the algorithm's state and the run's outcome).
+/// What the experiments use: they run many runs in parallel, one per thread.
+pub fn drive<A: AskTell>(
+    algorithm: A,
+    problem: &dyn Problem,
+    options: RunOptions,
+    observer: &mut dyn Observer<A>,
+) -> Result<Session<A>> {
+    check_dim(algorithm.dim(), problem)?;
+    let mut session = Session::new(algorithm, options)?;
+    session.run(&mut ProblemEvaluator::serial(problem), observer)?;
+    Ok(session)
 }
 
 /// Runs `algorithm` on `problem` to the end under `options`, evaluating each

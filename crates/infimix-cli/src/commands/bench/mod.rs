@@ -1,7 +1,6 @@
 //! `infimix bench <name>`: benchmarks that print or write figures.
 
 pub mod cluster;
-pub mod niching;
 
 use super::Context;
 use clap::Subcommand;
@@ -11,7 +10,7 @@ use clap::Subcommand;
 pub enum Bench {
     /// The CEC 2013 niching benchmark: every (problem, run) pair to exactly MaxFEs
     /// evaluations, scored by the official procedure (peak ratio, success rate).
-    Niching(niching::Args),
+    Niching(infimix_experiments::niching::Args),
     /// Time a Dirichlet-process mixture fit on synthetic data (one JSON line).
     Cluster(cluster::Args),
 }
@@ -19,7 +18,7 @@ pub enum Bench {
 /// Runs a benchmark.
 pub fn run(ctx: &Context, bench: Bench) -> anyhow::Result<()> {
     match bench {
-        Bench::Niching(args) => niching::run(ctx, args),
+        Bench::Niching(args) => infimix_experiments::niching::run(&args, &ctx.bars()),
         Bench::Cluster(args) => cluster::run(ctx, args),
     }
 }

@@ -20,10 +20,11 @@ use crate::commands::cluster::{
     PriorKind, SamplerArgs, SamplerVariant, check_plot_extension, concentration, parse_gamma,
 };
 use crate::fit::run_chain;
-use crate::io::{self, Points};
-use crate::plot::{self, Band, Panel, TraceFigure};
+use infimix_io::csv::{self as io, Points};
+use infimix_io::write;
+use infimix_io::figures::{self as plot, Band, Panel, TraceFigure};
 use crate::progress;
-use crate::report::Report;
+use infimix_io::report::Report;
 use anyhow::{Context as _, Result, bail};
 use infimix::dpmm::concentration::Concentration;
 use infimix::dpmm::gibbs::{Estimate, GibbsParams, GibbsSampler, Init, Variant};
@@ -71,7 +72,7 @@ pub struct Args {
     pub sampler: SamplerArgs,
 
     /// Continue after a crash or a kill: the repeats already saved in
-    /// OUT/checkpoint.json (written after every repeat) are not run again, and
+    /// OUT/checkpoint.cbor (written after every repeat) are not run again, and
     /// the results are those of an uninterrupted experiment.
     #[arg(long)]
     pub resume: bool,
@@ -463,7 +464,7 @@ pub fn run(ctx: &Context, problem: Problem, args: Args) -> Result<()> {
 
     let params = args.sampler.params(conc);
     params.validate()?;
-    let bar = progress::bar(args.repeats as u64, problem.name(), ctx.quiet);
+    let bar = progress::Bar(progress::bar(args.repeats as u64, problem.name(), ctx.quiet));
     let stream = |s: u64| {
         let mut rng = ChaCha8Rng::seed_from_u64(args.seed);
         rng.set_stream(s);
@@ -477,8 +478,8 @@ pub fn run(ctx: &Context, problem: Problem, args: Args) -> Result<()> {
         "gibbs": params,
     });
     let jobs: Vec<usize> = (0..args.repeats).collect();
-    let saved: Vec<Vec<SavedFit>> = super::run_resumable(
-        &out.join("checkpoint.json"),
+    let saved: Vec<Vec<SavedFit>> = infimix_experiments::run_resumable(
+        &out.join("checkpoint.cbor"),
         args.resume,
         &format!("experiment {}", problem.name()),
         key,
@@ -496,7 +497,7 @@ pub fn run(ctx: &Context, problem: Problem, args: Args) -> Result<()> {
                 .with_context(|| format!("repeat {r}"))
         },
     )?;
-    bar.finish_and_clear();
+    infimix_experiments::Progress::finish(&bar);
     // The data sets are drawn again (cheap, and the same from the same stream).
     let results: Vec<RepeatResult> = saved
         .into_par_iter()
@@ -597,9 +598,9 @@ pub fn run(ctx: &Context, problem: Problem, args: Args) -> Result<()> {
         priors: summaries,
     };
     write_repeats_csv(&out.join("repeats.csv"), &summary)?;
-    io::write_json(&out.join("summary.json"), &summary)?;
+    write::write_json(&out.join("summary.json"), &summary)?;
     let md = markdown(&summary);
-    io::write_bytes(&out.join("summary.md"), md.as_bytes())?;
+    write::write_bytes(&out.join("summary.md"), md.as_bytes())?;
     let mut report = report_head(&summary)?;
     for (pi, (&kind, s)) in PRIORS.iter().zip(&summary.priors).enumerate() {
         let med = &results[s.median_repeat];

@@ -595,6 +595,25 @@ impl Cec2013 {
     /// ([`crate::metrics::niching::count_global_optima`] with this problem's
     /// `f*`, number of optima and niche radius); each point is evaluated once.
     pub fn count_global_optima(&self, points: &[Vec<f64>], epsilon: f64) -> Result<usize> {
+        let solutions = self.scored(points)?;
+        self.count_scored(&solutions, epsilon)
+    }
+
+    /// The global optima found by the final solution set `points` at each of
+    /// the benchmark's [`ACCURACY_LEVELS`](crate::metrics::niching::ACCURACY_LEVELS)
+    /// (the score of one run; each point is evaluated once, so that what
+    /// counts is the true fitness of the reported points, not an algorithm's
+    /// estimate of it).
+    pub fn optima_found(&self, points: &[Vec<f64>]) -> Result<Vec<usize>> {
+        let solutions = self.scored(points)?;
+        crate::metrics::niching::ACCURACY_LEVELS
+            .iter()
+            .map(|&eps| self.count_scored(&solutions, eps))
+            .collect()
+    }
+
+    /// The points with their fitness, checked for this problem's dimension.
+    fn scored(&self, points: &[Vec<f64>]) -> Result<Vec<(Vec<f64>, f64)>> {
         for (i, x) in points.iter().enumerate() {
             if x.len() != self.dim() {
                 return Err(Error::input(format!(
@@ -605,12 +624,15 @@ impl Cec2013 {
                 )));
             }
         }
-        let solutions: Vec<(Vec<f64>, f64)> = points
+        Ok(points
             .iter()
             .map(|x| (x.clone(), self.evaluate(x)))
-            .collect();
+            .collect())
+    }
+
+    fn count_scored(&self, solutions: &[(Vec<f64>, f64)], epsilon: f64) -> Result<usize> {
         crate::metrics::niching::count_global_optima(
-            &solutions,
+            solutions,
             self.f_star(),
             self.n_global_optima(),
             self.niche_radius(),

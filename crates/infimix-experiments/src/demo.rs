@@ -1,16 +1,20 @@
 //! `infimix demo`: `dp-reps` finds all four zeros of the Himmelblau function.
 
-use super::Context;
-use crate::landscape::{Landscape, Snapshot};
-use crate::{plot, progress};
+use crate::Reporter;
 use anyhow::{Context as _, Result};
 use clap::Parser;
 use infimix::linalg::euclidean as dist;
+use infimix::metrics::niching::optima_reached;
 use infimix::problems::Problem;
 use infimix::problems::himmelblau::Himmelblau;
+use infimix::search::algorithms::dp_reps::{DpReps, DpRepsParams};
 use infimix::search::ask_tell::AskTell;
-use infimix::search::dp_reps::{DpReps, DpRepsParams};
-use rayon::prelude::*;
+use infimix::search::session::{
+    Evaluate, FinalBatch, ProblemEvaluator, RunOptions, Session, TellOutcome,
+};
+use infimix_io::figures as plot;
+use infimix_io::figures::landscape::{Landscape, Snapshot};
+use std::ops::ControlFlow;
 use std::path::PathBuf;
 
 /// Arguments of `infimix demo`.
@@ -33,47 +37,49 @@ pub struct Args {
     pub plot: PathBuf,
 }
 
-pub fn run(ctx: &Context, args: Args) -> Result<()> {
+/// `infimix demo`.
+pub fn run(args: &Args, reporter: &dyn Reporter) -> Result<()> {
     let problem = Himmelblau::new();
-    let mut algo = DpReps::new(
-        DpRepsParams {
-            seed: args.seed,
-            ..Default::default()
-        },
-        problem.bounds().clone(),
-    )?;
-    let bar = progress::bar(args.budget as u64, "evaluations", ctx.quiet);
+    let algo = DpRepsParams::default().build(problem.bounds().clone(), args.seed)?;
+    let options = RunOptions {
+        final_batch: FinalBatch::Skip,
+        ..RunOptions::budget(args.budget)
+    };
+    let mut session = Session::new(algo, options)?;
+    let bar = reporter.bar(args.budget as u64, "evaluations");
     let shots = [1usize, 4, 12];
     let mut snapshots = Vec::new();
-    let mut last_samples = Vec::new();
-    while algo.evaluations() < args.budget && algo.stop_reasons().is_empty() {
-        let xs = algo.ask()?;
-        if algo.evaluations() + xs.len() > args.budget {
-            break;
+    // The points of the last batch, for the pictures.
+    let samples = std::cell::RefCell::new(Vec::<[f64; 2]>::new());
+    let mut evaluator = |xs: &[Vec<f64>]| {
+        *samples.borrow_mut() = xs.iter().map(|x| [x[0], x[1]]).collect();
+        ProblemEvaluator::parallel(&problem).evaluate(xs)
+    };
+    let mut observer = |s: &Session<DpReps>, step: &TellOutcome| {
+        if let TellOutcome::Iteration(diag) = step {
+            bar.set_position(diag.evaluations as u64);
+            bar.set_message(format!("{} modes", s.solutions().len()));
+            if shots.contains(&diag.iteration) {
+                snapshots.push(Snapshot {
+                    title: format!(
+                        "iteration {} ({} evaluations)",
+                        diag.iteration, diag.evaluations
+                    ),
+                    samples: samples.borrow().clone(),
+                    components: s.algorithm().components(),
+                    solutions: s.solutions().iter().map(|s| [s.x[0], s.x[1]]).collect(),
+                });
+            }
         }
-        let rewards: Vec<f64> = xs.par_iter().map(|x| problem.evaluate(x)).collect();
-        let diag = algo.tell(&rewards).context("dp-reps update")?;
-        bar.set_position(diag.evaluations as u64);
-        bar.set_message(format!("{} modes", algo.solutions().len()));
-        let samples: Vec<[f64; 2]> = xs.iter().map(|x| [x[0], x[1]]).collect();
-        if shots.contains(&diag.iteration) {
-            snapshots.push(Snapshot {
-                title: format!(
-                    "iteration {} ({} evaluations)",
-                    diag.iteration, diag.evaluations
-                ),
-                samples: samples.clone(),
-                components: algo.components(),
-                solutions: algo.solutions().iter().map(|s| [s.x[0], s.x[1]]).collect(),
-            });
-        }
-        last_samples = samples;
-    }
-    bar.finish_and_clear();
+        Ok(ControlFlow::Continue(()))
+    };
+    session.run(&mut evaluator, &mut observer)?;
+    bar.finish();
+    let algo = session.algorithm();
     let solutions = algo.solutions();
     snapshots.push(Snapshot {
         title: format!("end ({} evaluations)", algo.evaluations()),
-        samples: last_samples,
+        samples: samples.into_inner(),
         components: algo.components(),
         solutions: solutions.iter().map(|s| [s.x[0], s.x[1]]).collect(),
     });
@@ -88,7 +94,7 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
         "  true zero                     nearest solution                    distance    |f(x)|"
     );
     let zeros = problem.known_optima().unwrap_or_default();
-    let mut found = 0;
+    let found = optima_reached(&zeros, &solutions, 0.1, -1e-4);
     for z in &zeros {
         let near = solutions
             .iter()
@@ -96,9 +102,6 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
         match near {
             Some(s) => {
                 let dz = dist(&s.x, z);
-                if dz < 0.1 && -s.reward <= 1e-4 {
-                    found += 1;
-                }
                 println!(
                     "  ({:>11.8}, {:>11.8})    ({:>11.8}, {:>11.8})    {:.2e}    {:.2e}",
                     z[0], z[1], s.x[0], s.x[1], dz, -s.reward

@@ -5,20 +5,18 @@
 //! found, the best reward in each class, evaluations and wall time, and draws
 //! the solutions of seed 0.
 
-use crate::commands::Context;
-use crate::commands::solve::pool;
-use crate::report::Report;
-use crate::robot_plot::{Path, RobotFigure, RobotPanel, Scene};
-use crate::{io, plot, progress};
-use anyhow::{Context as _, Result, bail};
+use crate::{Reporter, at_least_one, create_out, run_resumable, thread_pool};
+use anyhow::{Context as _, Result, anyhow, bail};
 use clap::Parser;
+use infimix::linalg::euclidean as dist;
 use infimix::problems::Problem;
 use infimix::problems::arm::ArmReach;
 use infimix::problems::via_obstacle::ViaObstacle;
-use infimix::search::algorithms::{build, is_known};
-use infimix::search::ask_tell::AskTell;
-use infimix::search::dp_reps::{DpReps, DpRepsParams};
-use infimix::search::driver::{RunOptions, run};
+use infimix::search::registry::AlgorithmParams;
+use infimix::search::session::{RunOptions, Unobserved, drive};
+use infimix_io::figures::robot::{Path, RobotFigure, RobotPanel, Scene};
+use infimix_io::report::Report;
+use infimix_io::{csv, figures as plot, write};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -31,11 +29,11 @@ several solution classes: arm-reach (2 links: elbow up / down), via-obstacle (10
 parameters, pass left / right) and via-obstacle:2 (20 parameters, four classes), and \
 arm-reach:5 (a continuum of solutions). Writes summary.md, runs.json, runs.csv, report.html \
 and one figure per task (seed 0) to --out; every finished run is saved to \
-OUT/checkpoint.json, and --resume continues a killed experiment to the results of an \
+OUT/checkpoint.cbor, and --resume continues a killed experiment to the results of an \
 uninterrupted one.\n\n\
-Algorithms: any of `infimix solve`'s, plus dp-reps-hd: dp-reps with \
-stop_after_empty_explorations = 8 and explore_doublings = 1, more patient explorations for \
-10 to 20 dimensions (see docs/robot-skills.md)."
+Algorithms: any name of `infimix solve --help`, presets included (dp-reps-hd: more \
+patient explorations for 10 to 20 dimensions, see docs/robot-skills.md). dp-reps and its \
+presets report solutions within the task's report tolerance."
 )]
 pub struct Args {
     /// Seeds (runs) per task and algorithm.
@@ -62,7 +60,7 @@ pub struct Args {
     #[arg(long)]
     pub threads: Option<usize>,
     /// Continue after a crash or a kill: the runs already saved in
-    /// OUT/checkpoint.json (written after every run) are not run again, and the
+    /// OUT/checkpoint.cbor (written after every run) are not run again, and the
     /// results are those of an uninterrupted experiment.
     #[arg(long)]
     pub resume: bool,
@@ -210,28 +208,14 @@ impl Task {
     }
 }
 
-fn dist(a: &[f64], b: &[f64]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).powi(2))
-        .sum::<f64>()
-        .sqrt()
-}
-
-/// dp-reps as used here: the defaults (`hd = false`) or the settings for 10 to 20
-/// dimensions, with the task's report tolerance.
-fn dp_reps(task: &Task, seed: u64, hd: bool) -> Result<Box<dyn AskTell>> {
-    let p = task.problem();
-    let mut params = DpRepsParams {
-        seed,
-        report_tolerance: task.report_tolerance(),
-        ..Default::default()
-    };
-    if hd {
-        params.stop_after_empty_explorations = 8;
-        params.explore_doublings = 1;
+/// The algorithm `algo` as this experiment runs it: dp-reps (and its presets)
+/// with the task's report tolerance, every other algorithm with its defaults.
+fn algorithm(task: &Task, algo: &str) -> Result<AlgorithmParams> {
+    let mut params: AlgorithmParams = algo.parse()?;
+    if let AlgorithmParams::DpReps(p) = &mut params {
+        p.report_tolerance = task.report_tolerance();
     }
-    Ok(Box::new(DpReps::new(params, p.bounds().clone())?))
+    Ok(params)
 }
 
 /// A reported solution, evaluated and classified.
@@ -265,18 +249,14 @@ struct RunRecord {
 fn one_run(task: &Task, task_name: &str, algo: &str, seed: u64) -> Result<RunRecord> {
     let p = task.problem();
     let t = std::time::Instant::now();
-    let mut a = match algo {
-        "dp-reps" => dp_reps(task, seed, false)?,
-        "dp-reps-hd" => dp_reps(task, seed, true)?,
-        other => build(other, seed, p.bounds().clone())?,
-    };
+    let a = algorithm(task, algo)?.build(p.bounds().clone(), seed)?;
     let opts = RunOptions {
-        max_evaluations: Some(task.budget()),
-        parallel: false,
         keep_trace: false,
-        ..RunOptions::default()
+        ..RunOptions::budget(task.budget())
     };
-    let r = run(a.as_mut(), p, &opts).with_context(|| format!("{algo} on {task_name}"))?;
+    let r = drive(a, p, opts, &mut Unobserved)
+        .with_context(|| format!("{algo} on {task_name}"))?
+        .result(&p.name());
     let seconds = t.elapsed().as_secs_f64();
     let solutions: Vec<SolutionRecord> = r
         .solutions
@@ -317,36 +297,19 @@ fn one_run(task: &Task, task_name: &str, algo: &str, seed: u64) -> Result<RunRec
     })
 }
 
-fn median(mut v: Vec<f64>) -> Option<f64> {
-    if v.is_empty() {
-        return None;
-    }
-    v.sort_by(|a, b| a.total_cmp(b));
-    let n = v.len();
-    Some(if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    })
-}
-
 /// `infimix experiment robot-skills`.
-pub fn run_robot_skills(ctx: &Context, args: Args) -> Result<()> {
-    if args.seeds == 0 {
-        bail!("--seeds must be at least 1");
-    }
+pub fn run(args: &Args, reporter: &dyn Reporter) -> Result<()> {
+    at_least_one("seeds", args.seeds)?;
     for a in &args.algos {
-        if a != "dp-reps-hd" && !is_known(a) {
-            bail!("--algos: unknown algorithm '{a}'");
-        }
+        a.parse::<AlgorithmParams>()
+            .map_err(|e| anyhow!("--algos: {e}"))?;
     }
     let tasks: Vec<(String, Task)> = args
         .tasks
         .iter()
         .map(|n| Task::by_name(n).map(|t| (n.clone(), t)))
         .collect::<Result<_>>()?;
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("creating {}", args.out.display()))?;
+    create_out(&args.out)?;
     // Compute the class references once, before the runs share the tasks.
     for (_, t) in &tasks {
         t.report_tolerance();
@@ -358,27 +321,27 @@ pub fn run_robot_skills(ctx: &Context, args: Args) -> Result<()> {
                 .flat_map(move |a| (0..args.seeds).map(move |s| (ti, a.as_str(), s)))
         })
         .collect();
-    let bar = progress::bar(jobs.len() as u64, "runs", ctx.quiet);
+    let bar = reporter.bar(jobs.len() as u64, "runs");
     let key = serde_json::json!({
         "seeds": args.seeds,
         "algos": args.algos,
         "tasks": args.tasks,
     });
-    let runs: Vec<RunRecord> = pool(args.threads)?.install(|| {
-        super::run_resumable(
-            &args.out.join("checkpoint.json"),
+    let runs: Vec<RunRecord> = thread_pool(args.threads)?.install(|| {
+        run_resumable(
+            &args.out.join("checkpoint.cbor"),
             args.resume,
             "experiment robot-skills",
             key,
             &jobs,
-            &bar,
+            bar.as_ref(),
             |&(ti, algo, seed)| {
                 let (name, task) = &tasks[ti];
                 one_run(task, name, algo, seed)
             },
         )
     })?;
-    bar.finish_and_clear();
+    bar.finish();
 
     let mut md = String::new();
     let title = "Robot-skill tasks: every solution class";
@@ -466,11 +429,11 @@ pub fn run_robot_skills(ctx: &Context, args: Args) -> Result<()> {
                 .iter()
                 .filter(|r| r.task == *name && r.algorithm == *algo)
                 .collect();
-            let evals = median(mine.iter().map(|r| r.evaluations as f64).collect()).unwrap_or(0.0);
-            let secs = median(mine.iter().map(|r| r.seconds).collect()).unwrap_or(0.0);
+            let evals = crate::median(mine.iter().map(|r| r.evaluations as f64).collect()).unwrap_or(0.0);
+            let secs = crate::median(mine.iter().map(|r| r.seconds).collect()).unwrap_or(0.0);
             let nsol =
-                median(mine.iter().map(|r| r.solutions.len() as f64).collect()).unwrap_or(0.0);
-            let npoor = median(mine.iter().map(|r| r.poor as f64).collect()).unwrap_or(0.0);
+                crate::median(mine.iter().map(|r| r.solutions.len() as f64).collect()).unwrap_or(0.0);
+            let npoor = crate::median(mine.iter().map(|r| r.poor as f64).collect()).unwrap_or(0.0);
             if task.scored() {
                 let all = mine.iter().filter(|r| r.found.iter().all(|f| *f)).count();
                 let mean = mine
@@ -486,7 +449,7 @@ pub fn run_robot_skills(ctx: &Context, args: Args) -> Result<()> {
                 row.extend((0..k).map(|c| {
                     let v: Vec<f64> = mine.iter().filter_map(|r| r.best_reward[c]).collect();
                     let n = v.len();
-                    match median(v) {
+                    match crate::median(v) {
                         Some(m) => format!("{m:.5} ({n} runs)"),
                         None => "none".to_string(),
                     }
@@ -498,7 +461,7 @@ pub fn run_robot_skills(ctx: &Context, args: Args) -> Result<()> {
                 ]);
                 rows.push(row);
             } else {
-                let patterns = median(
+                let patterns = crate::median(
                     mine.iter()
                         .map(|r| {
                             let mut c: Vec<usize> = r.solutions.iter().map(|s| s.class).collect();
@@ -509,12 +472,12 @@ pub fn run_robot_skills(ctx: &Context, args: Args) -> Result<()> {
                         .collect(),
                 )
                 .unwrap_or(0.0);
-                let best = median(
+                let best = crate::median(
                     mine.iter()
                         .filter_map(|r| r.solutions.iter().map(|s| s.reward).reduce(f64::max))
                         .collect(),
                 );
-                let worst = median(
+                let worst = crate::median(
                     mine.iter()
                         .filter_map(|r| r.solutions.iter().map(|s| s.reward).reduce(f64::min))
                         .collect(),
@@ -532,7 +495,7 @@ pub fn run_robot_skills(ctx: &Context, args: Args) -> Result<()> {
             }
         }
         let header: Vec<&str> = header.iter().map(String::as_str).collect();
-        super::md_table(&mut md, &header, &rows)?;
+        crate::md_table(&mut md, &header, &rows)?;
         report.table(&header, &rows);
         // The figure: the solutions of seed 0, one panel per algorithm.
         let panels: Vec<RobotPanel> = args
@@ -573,8 +536,8 @@ pub fn run_robot_skills(ctx: &Context, args: Args) -> Result<()> {
             &fig,
         )?;
     }
-    io::write_bytes(&args.out.join("summary.md"), md.as_bytes())?;
-    io::write_json(&args.out.join("runs.json"), &runs)?;
+    write::write_bytes(&args.out.join("summary.md"), md.as_bytes())?;
+    write::write_json(&args.out.join("runs.json"), &runs)?;
     write_runs_csv(&args.out.join("runs.csv"), &tasks, &runs)?;
     report.write(&args.out.join("report.html"))?;
     print!("{md}");
@@ -615,7 +578,7 @@ fn write_runs_csv(
             ]
         })
         .collect();
-    io::write_csv(
+    csv::write_csv(
         path,
         &[
             "task",

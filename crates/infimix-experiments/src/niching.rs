@@ -1,22 +1,23 @@
 //! `infimix bench niching`: the CEC 2013 niching benchmark (Li, Engelbrecht and
 //! Epitropakis 2013) with the official scoring.
 
-use crate::commands::Context;
-use crate::{io, progress};
+use crate::{Reporter, create_out, run_resumable, thread_pool};
 use anyhow::{Context as _, Result, bail};
 use clap::Parser;
-use infimix::metrics::niching::{ACCURACY_LEVELS, count_global_optima, peak_ratio, success_rate};
+use infimix::metrics::niching::{ACCURACY_LEVELS, peak_ratio, success_rate};
 use infimix::problems::cec2013::{Cec2013, N_PROBLEMS};
-use infimix::search::algorithms::ALGORITHMS;
-use infimix::search::driver::{self, RunOptions};
-use infimix::search::state::AlgorithmParams;
-use rayon::prelude::*;
+use infimix::search::config::resolve_algorithm;
+use infimix::search::registry::AlgorithmParams;
+use infimix::search::session::{RunOptions, Unobserved, drive};
+use infimix_io::figures::{self as plot, Band, Panel, TraceFigure, colour};
+use infimix_io::report::Report;
+use infimix_io::{csv, write};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
 /// Arguments of `infimix bench niching`.
-#[derive(Debug, Parser)]
+#[derive(Debug, Clone, Parser)]
 #[command(
     long_about = "Run the CEC 2013 niching benchmark: each (problem, run) pair is one \
 run of the algorithm stopped at exactly the problem's MaxFEs evaluations (every evaluation \
@@ -26,8 +27,8 @@ published results.\n\nExample:\n  infimix bench niching --algo dp-reps --problem
 --cec-data DIR --out out/niching"
 )]
 pub struct Args {
-    /// The algorithm, with its default hyperparameters: dp-reps, dp-reps-thesis,
-    /// reps, hireps:K or ladips:K (K options).
+    /// The algorithm or preset, with its default hyperparameters (the names of
+    /// `infimix solve --help`: dp-reps, dp-reps-hd, reps, hireps:K, ...).
     #[arg(long, short, default_value = "dp-reps")]
     pub algo: String,
     /// A run file whose [algorithm] table (name and hyperparameters, see
@@ -55,7 +56,7 @@ pub struct Args {
     #[arg(long, value_name = "DIR")]
     pub cec_data: Option<PathBuf>,
     /// Continue after a crash or a kill: the runs already saved in
-    /// OUT/checkpoint.json (written after every run) are not run again, and the
+    /// OUT/checkpoint.cbor (written after every run) are not run again, and the
     /// results are those of an uninterrupted benchmark.
     #[arg(long)]
     pub resume: bool,
@@ -123,33 +124,31 @@ pub struct ProblemScore {
     pub mean_seconds: f64,
 }
 
-pub fn run(ctx: &Context, mut args: Args) -> Result<()> {
-    let params = match &args.config {
+/// `infimix bench niching`.
+pub fn run(args: &Args, reporter: &dyn Reporter) -> Result<()> {
+    let (params, algo) = match &args.config {
         Some(path) => {
-            let file = crate::state_file::read_run_file(path)?;
-            if !file.has_algorithm {
+            let spec = infimix_io::run_file::read_run_file(path)?;
+            if spec.algorithm.is_none() && spec.hyperparameters.is_empty() {
                 bail!(
                     "{}: the run file has no [algorithm] table; add one (see `infimix solve --print-config`) or use --algo",
                     path.display()
                 );
             }
-            args.algo = file.config.algorithm.name().to_string();
-            file.config.algorithm
+            let name = spec.algorithm.unwrap_or_else(|| "dp-reps".into());
+            let params = resolve_algorithm(&name, spec.hyperparameters)
+                .with_context(|| path.display().to_string())?;
+            (params, name)
         }
         None => {
-            if !infimix::search::algorithms::is_known(&args.algo) {
-                bail!(
-                    "--algo {}: choose one of {}",
-                    args.algo,
-                    ALGORITHMS.join(", ")
-                );
-            }
-            AlgorithmParams::from_name(&args.algo)?
+            let params: AlgorithmParams = args
+                .algo
+                .parse()
+                .with_context(|| format!("--algo {}", args.algo))?;
+            (params, args.algo.clone())
         }
     };
-    if args.runs == 0 {
-        bail!("--runs must be at least 1");
-    }
+    crate::at_least_one("runs", args.runs as u64)?;
     let problems = parse_problems(&args.problems)?;
     let instances: Vec<Cec2013> = problems
         .iter()
@@ -161,62 +160,34 @@ pub fn run(ctx: &Context, mut args: Args) -> Result<()> {
     let jobs: Vec<(usize, usize)> = (0..instances.len())
         .flat_map(|i| (0..args.runs).map(move |r| (i, r)))
         .collect();
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("cannot create {}", args.out.display()))?;
-    // Progress: every finished run is saved, so that --resume skips it.
-    let ck_path = args.out.join("checkpoint.json");
+    create_out(&args.out)?;
+    // Every finished run is saved, so that --resume skips it.
     let key = serde_json::json!({
-        "algorithm": args.algo,
+        "algorithm": algo,
         "params": params,
         "problems": problems,
         "runs": args.runs,
         "seed": args.seed,
     });
-    let ck = crate::state_file::RunsCheckpoint::<RunScore>::open(
-        &ck_path,
-        args.resume,
-        "bench niching",
-        key,
-    )?;
-    let todo: Vec<(usize, usize)> = jobs
-        .iter()
-        .copied()
-        .filter(|&(i, r)| {
-            !ck.done
-                .iter()
-                .any(|s| s.problem == instances[i].problem() && s.run == r)
-        })
-        .collect();
-    let bar = progress::bar(jobs.len() as u64, "runs", ctx.quiet);
-    bar.set_position((jobs.len() - todo.len()) as u64);
+    let bar = reporter.bar(jobs.len() as u64, "runs");
     let started = std::time::Instant::now();
-    let pool = crate::commands::solve::pool(args.threads)?;
-    let ck = std::sync::Mutex::new(ck);
-    pool.install(|| {
-        todo.par_iter().try_for_each(|&(i, r)| -> Result<()> {
-            let s = score_run(&instances[i], &params, args.seed + r as u64, r)?;
-            let mut ck = ck.lock().map_err(|_| anyhow::anyhow!("a run panicked"))?;
-            ck.done.push(s);
-            ck.save(&ck_path)?;
-            bar.inc(1);
-            Ok(())
-        })
+    let pool = thread_pool(args.threads)?;
+    let scores: Vec<RunScore> = pool.install(|| {
+        run_resumable(
+            &args.out.join("checkpoint.cbor"),
+            args.resume,
+            "bench niching",
+            key,
+            &jobs,
+            bar.as_ref(),
+            |&(i, r)| score_run(&instances[i], &params, args.seed + r as u64, r),
+        )
     })?;
-    bar.finish_and_clear();
-    let done = ck
-        .into_inner()
-        .map_err(|_| anyhow::anyhow!("a run panicked"))?
-        .done;
-    // The uninterrupted order: by problem, then run.
-    let scores: Vec<RunScore> = jobs
-        .iter()
-        .map(|&(i, r)| {
-            done.iter()
-                .find(|s| s.problem == instances[i].problem() && s.run == r)
-                .cloned()
-                .ok_or_else(|| anyhow::anyhow!("run {r} of problem {} is missing", problems[i]))
-        })
-        .collect::<Result<_>>()?;
+    bar.finish();
+    let args = &Args {
+        algo,
+        ..args.clone()
+    };
     let wall = started.elapsed().as_secs_f64();
     let mut table = Vec::new();
     for (i, inst) in instances.iter().enumerate() {
@@ -240,10 +211,8 @@ pub fn run(ctx: &Context, mut args: Args) -> Result<()> {
             mean_seconds: mine.iter().map(|s| s.seconds).sum::<f64>() / mine.len() as f64,
         });
     }
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("cannot create {}", args.out.display()))?;
-    let md = markdown(&args, &table, wall);
-    io::write_bytes(&args.out.join("niching.md"), md.as_bytes())?;
+    let md = markdown(args, &table, wall);
+    write::write_bytes(&args.out.join("niching.md"), md.as_bytes())?;
     let mut rows = Vec::new();
     for t in &table {
         for (l, eps) in ACCURACY_LEVELS.iter().enumerate() {
@@ -255,7 +224,7 @@ pub fn run(ctx: &Context, mut args: Args) -> Result<()> {
             ]);
         }
     }
-    io::write_csv(
+    csv::write_csv(
         &args.out.join("niching.csv"),
         &["problem", "epsilon", "peak_ratio", "success_rate"],
         &rows,
@@ -270,7 +239,7 @@ pub fn run(ctx: &Context, mut args: Args) -> Result<()> {
         problems: &'a [ProblemScore],
         runs_detail: &'a [RunScore],
     }
-    io::write_json(
+    write::write_json(
         &args.out.join("niching.json"),
         &Out {
             algorithm: &args.algo,
@@ -282,14 +251,13 @@ pub fn run(ctx: &Context, mut args: Args) -> Result<()> {
             runs_detail: &scores,
         },
     )?;
-    write_report(&args, &table, &scores, wall)?;
+    write_report(args, &table, &scores, wall)?;
     print!("{md}");
     Ok(())
 }
 
 /// The peak ratio of every problem at each accuracy level, as a figure.
-fn pr_figure(args: &Args, table: &[ProblemScore]) -> crate::plot::TraceFigure {
-    use crate::plot::{Band, Panel, TraceFigure, colour};
+fn pr_figure(args: &Args, table: &[ProblemScore]) -> TraceFigure {
     TraceFigure {
         title: format!(
             "CEC 2013 niching, {}: peak ratio per problem ({} runs)",
@@ -320,9 +288,8 @@ fn pr_figure(args: &Args, table: &[ProblemScore]) -> crate::plot::TraceFigure {
 
 /// Writes OUT/report.html (self-contained) and OUT/niching.png.
 fn write_report(args: &Args, table: &[ProblemScore], scores: &[RunScore], wall: f64) -> Result<()> {
-    use crate::report::Report;
     let fig = pr_figure(args, table);
-    crate::plot::save(&args.out.join("niching.png"), &fig)?;
+    plot::save(&args.out.join("niching.png"), &fig)?;
     let mut r = Report::new(&format!("CEC 2013 niching benchmark: {}", args.algo));
     r.key_values(&[
         ("algorithm", args.algo.clone()),
@@ -402,50 +369,24 @@ fn command_line(args: &Args) -> String {
     )
 }
 
-fn score_run(
-    p: &Cec2013,
-    params: &AlgorithmParams,
-    seed: u64,
-    run_index: usize,
-) -> Result<RunScore> {
+fn score_run(p: &Cec2013, params: &AlgorithmParams, seed: u64, run_index: usize) -> Result<RunScore> {
     use infimix::problems::Problem;
     let t = std::time::Instant::now();
-    let mut params = params.clone();
-    params.set_seed(seed);
-    let algo = params.name();
-    let mut a = params.build(p.bounds().clone())?;
+    let a = params.build(p.bounds().clone(), seed)?;
     let options = RunOptions {
-        max_evaluations: Some(p.max_fes()),
         stop_on_algorithm: false,
-        parallel: false,
         keep_trace: false,
-        ..RunOptions::default()
+        ..RunOptions::budget(p.max_fes())
     };
-    let result = driver::run(&mut a, p, &options)
-        .with_context(|| format!("{algo} on cec2013:{}", p.problem()))?;
-    let sols: Vec<(Vec<f64>, f64)> = result
-        .solutions
-        .iter()
-        .map(|s| (s.x.clone(), s.reward))
-        .collect();
-    let found = ACCURACY_LEVELS
-        .iter()
-        .map(|&eps| {
-            count_global_optima(
-                &sols,
-                p.f_star(),
-                p.n_global_optima(),
-                p.niche_radius(),
-                eps,
-            )
-        })
-        .collect::<infimix::Result<Vec<_>>>()?;
+    let session = drive(a, p, options, &mut Unobserved)
+        .with_context(|| format!("{} on cec2013:{}", params.name(), p.problem()))?;
+    let points: Vec<Vec<f64>> = session.solutions().into_iter().map(|s| s.x).collect();
     Ok(RunScore {
         problem: p.problem(),
         run: run_index,
-        evaluations: result.evaluations,
-        solutions: sols.len(),
-        found,
+        evaluations: session.evaluations(),
+        solutions: points.len(),
+        found: p.optima_found(&points)?,
         seconds: t.elapsed().as_secs_f64(),
     })
 }

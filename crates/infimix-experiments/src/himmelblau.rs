@@ -1,19 +1,22 @@
 //! The Himmelblau experiments: the thesis's runs (sections 5.2 and 6.3) and
 //! infimix's `dp-reps` over many seeds and rotated variants.
 
-use crate::commands::Context;
-use crate::plot::{self, Band, Panel, TraceFigure, colour};
-use crate::report::Report;
-use crate::{io, progress};
-use anyhow::{Context as _, Result, bail};
+use crate::{Reporter, at_least_one, create_out, run_resumable};
+use anyhow::Result;
 use clap::Parser;
 use infimix::linalg::euclidean as dist;
+use infimix::metrics::niching::optima_reached;
 use infimix::problems::Problem;
 use infimix::problems::himmelblau::{Himmelblau, HimmelblauVariant};
-use infimix::search::ask_tell::{AskTell, Solution};
-use infimix::search::dp_reps::{DpReps, DpRepsParams};
-use infimix::search::dp_reps_thesis::{DpRepsThesis, DpRepsThesisParams};
+use infimix::search::algorithms::dp_reps::DpRepsParams;
+use infimix::search::algorithms::dp_reps_thesis::DpRepsThesisParams;
+use infimix::search::ask_tell::Solution;
+use infimix::search::session::{FinalBatch, RunOptions, TellOutcome, drive};
+use infimix_io::figures::{self as plot, Band, Panel, TraceFigure, colour};
+use infimix_io::report::Report;
+use infimix_io::write;
 use serde::{Deserialize, Serialize};
+use std::ops::ControlFlow;
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
@@ -39,7 +42,7 @@ pub struct ThesisArgs {
     #[arg(long, default_value = "out/himmelblau-thesis")]
     pub out: PathBuf,
     /// Continue after a crash or a kill: the runs already saved in
-    /// OUT/checkpoint.json (written after every run) are not run again, and the
+    /// OUT/checkpoint.cbor (written after every run) are not run again, and the
     /// results are those of an uninterrupted experiment.
     #[arg(long)]
     pub resume: bool,
@@ -58,22 +61,10 @@ pub struct DpArgs {
     #[arg(long, default_value = "out/himmelblau")]
     pub out: PathBuf,
     /// Continue after a crash or a kill: the runs already saved in
-    /// OUT/checkpoint.json (written after every run) are not run again, and the
+    /// OUT/checkpoint.cbor (written after every run) are not run again, and the
     /// results are those of an uninterrupted experiment.
     #[arg(long)]
     pub resume: bool,
-}
-
-/// How many of `optima` have a solution within `radius` whose reward is at least
-/// `min_reward`.
-fn found(optima: &[Vec<f64>], sols: &[Solution], radius: f64, min_reward: f64) -> usize {
-    optima
-        .iter()
-        .filter(|o| {
-            sols.iter()
-                .any(|s| s.reward >= min_reward && dist(&s.x, o) < radius)
-        })
-        .count()
 }
 
 /// One run of the thesis protocol: per-iteration mean reward and components, and
@@ -89,25 +80,21 @@ fn thesis_run(args: &ThesisArgs, alpha_0: f64, seed: u64) -> Result<ThesisRun> {
     let p = Himmelblau::new();
     let params = DpRepsThesisParams {
         alpha_0,
-        seed,
         iterations: args.iterations,
         samples: args.samples,
         sweeps: args.sweeps,
         ..Default::default()
     };
-    let mut a = DpRepsThesis::new(params, p.bounds().clone())?;
-    let (mut mean_reward, mut components) = (Vec::new(), Vec::new());
-    while a.stop_reasons().is_empty() {
-        let xs = a.ask()?;
-        let r: Vec<f64> = xs.iter().map(|x| p.evaluate(x)).collect();
-        let d = a.tell(&r)?;
-        mean_reward.push(d.mean_reward);
-        components.push(d.components as f64);
-    }
+    let a = params.build(p.bounds().clone(), seed)?;
+    let options = RunOptions {
+        max_iterations: Some(args.iterations),
+        ..RunOptions::default()
+    };
+    let session = drive(a, &p, options, &mut infimix::search::session::Unobserved)?;
     Ok(ThesisRun {
-        mean_reward,
-        components,
-        solutions: a.solutions(),
+        mean_reward: session.trace().iter().map(|d| d.mean_reward).collect(),
+        components: session.trace().iter().map(|d| d.components as f64).collect(),
+        solutions: session.solutions(),
     })
 }
 
@@ -155,12 +142,9 @@ struct ThesisSummary {
 const THESIS_ALPHAS: [f64; 3] = [10.0, 15.0, 11.0];
 
 /// `infimix experiment himmelblau-thesis`.
-pub fn run_thesis(ctx: &Context, args: ThesisArgs) -> Result<()> {
-    if args.seeds == 0 {
-        bail!("--seeds must be at least 1");
-    }
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("cannot create the output directory {}", args.out.display()))?;
+pub fn run_thesis(args: &ThesisArgs, reporter: &dyn Reporter) -> Result<()> {
+    at_least_one("seeds", args.seeds)?;
+    create_out(&args.out)?;
     let zeros = Himmelblau::new().known_optima().unwrap_or_default();
     let alphas = THESIS_ALPHAS;
     let n = args.seeds as usize;
@@ -170,7 +154,7 @@ pub fn run_thesis(ctx: &Context, args: ThesisArgs) -> Result<()> {
         .flat_map(|&alpha_0| (0..args.seeds).map(move |seed| ThesisJob::Thesis { alpha_0, seed }))
         .chain((0..args.seeds).map(|seed| ThesisJob::DpReps { seed }))
         .collect();
-    let bar = progress::bar(jobs.len() as u64, "runs", ctx.quiet);
+    let bar = reporter.bar(jobs.len() as u64, "runs");
     let key = serde_json::json!({
         "seeds": args.seeds,
         "iterations": args.iterations,
@@ -178,23 +162,23 @@ pub fn run_thesis(ctx: &Context, args: ThesisArgs) -> Result<()> {
         "sweeps": args.sweeps,
         "budget": args.budget,
     });
-    let all = super::run_resumable(
-        &args.out.join("checkpoint.json"),
+    let all = run_resumable(
+        &args.out.join("checkpoint.cbor"),
         args.resume,
         "experiment himmelblau-thesis",
         key,
         &jobs,
-        &bar,
+        bar.as_ref(),
         |job| match *job {
             ThesisJob::Thesis { alpha_0, seed } => {
-                thesis_run(&args, alpha_0, seed).map(ThesisJobRun::Thesis)
+                thesis_run(args, alpha_0, seed).map(ThesisJobRun::Thesis)
             }
             ThesisJob::DpReps { seed } => {
                 dp_run(&Himmelblau::new(), seed, args.budget).map(ThesisJobRun::DpReps)
             }
         },
     )?;
-    bar.finish_and_clear();
+    bar.finish();
     let (mut runs, mut dp) = (Vec::new(), Vec::new());
     for r in all {
         match r {
@@ -308,7 +292,7 @@ fixed alpha_0 (the thesis: 100 iterations, 500 samples, 150 sweeps). dp-reps: de
         }
         let mut hist = [0usize; 5];
         for (seed, r) in mine.iter().enumerate() {
-            let k = found(&zeros, &r.solutions, 0.1, f64::NEG_INFINITY);
+            let k = optima_reached(&zeros, &r.solutions, 0.1, f64::NEG_INFINITY);
             hist[k] += 1;
             csv_rows.push(csv_row(
                 &format!("dp-reps-thesis, alpha_0 = {alpha}"),
@@ -399,9 +383,9 @@ solution within 0.1 with |f| <= 1e-4.",
         ],
         &rows,
     );
-    io::write_bytes(&args.out.join("summary.md"), md.as_bytes())?;
-    io::write_json(&args.out.join("summary.json"), &summaries)?;
-    io::write_csv(
+    write::write_bytes(&args.out.join("summary.md"), md.as_bytes())?;
+    write::write_json(&args.out.join("summary.json"), &summaries)?;
+    infimix_io::csv::write_csv(
         &args.out.join("runs.csv"),
         &[
             "algorithm",
@@ -463,26 +447,19 @@ fn dp_run(p: &dyn Problem, seed: u64, budget: usize) -> Result<DpRun> {
     let t = std::time::Instant::now();
     let optima = p.known_optima().unwrap_or_default();
     let best = p.best_value().unwrap_or(0.0);
-    let mut a = DpReps::new(
-        DpRepsParams {
-            seed,
-            ..Default::default()
-        },
-        p.bounds().clone(),
-    )?;
+    let a = DpRepsParams::default().build(p.bounds().clone(), seed)?;
+    let options = RunOptions {
+        final_batch: FinalBatch::Skip,
+        ..RunOptions::budget(budget)
+    };
     let mut at = None;
-    while a.evaluations() < budget && a.stop_reasons().is_empty() {
-        let xs = a.ask()?;
-        if a.evaluations() + xs.len() > budget {
-            break;
+    let session = drive(a, p, options, &mut |s: &infimix::search::session::Session<_>, _: &TellOutcome| {
+        if at.is_none() && optima_reached(&optima, &s.solutions(), 0.1, best - 1e-4) == optima.len() {
+            at = Some(s.evaluations());
         }
-        let r: Vec<f64> = xs.iter().map(|x| p.evaluate(x)).collect();
-        a.tell(&r)?;
-        if at.is_none() && found(&optima, &a.solutions(), 0.1, best - 1e-4) == optima.len() {
-            at = Some(a.evaluations());
-        }
-    }
-    let sols = a.solutions();
+        Ok(ControlFlow::Continue(()))
+    })?;
+    let sols = session.solutions();
     let mut duplicates = 0;
     for o in &optima {
         let near = sols.iter().filter(|s| dist(&s.x, o) < 0.1).count();
@@ -490,9 +467,9 @@ fn dp_run(p: &dyn Problem, seed: u64, budget: usize) -> Result<DpRun> {
     }
     Ok(DpRun {
         seed,
-        found: found(&optima, &sols, 0.1, best - 1e-4),
+        found: optima_reached(&optima, &sols, 0.1, best - 1e-4),
         evaluations_to_all: at,
-        evaluations: a.evaluations(),
+        evaluations: session.evaluations(),
         solutions: sols.len(),
         duplicates,
         false_modes: sols.iter().filter(|s| s.reward < best - 1e-2).count(),
@@ -502,22 +479,23 @@ fn dp_run(p: &dyn Problem, seed: u64, budget: usize) -> Result<DpRun> {
 
 /// `infimix experiment himmelblau`: dp-reps over many seeds on Himmelblau and on
 /// as many rotated and shifted variants.
-pub fn run_dp(ctx: &Context, args: DpArgs) -> Result<()> {
-    std::fs::create_dir_all(&args.out)?;
+pub fn run_dp(args: &DpArgs, reporter: &dyn Reporter) -> Result<()> {
+    at_least_one("seeds", args.seeds)?;
+    create_out(&args.out)?;
     let n = args.seeds;
-    let bar = progress::bar(2 * n, "runs", ctx.quiet);
+    let bar = reporter.bar(2 * n, "runs");
     // Himmelblau's seeds, then the variants'.
     let jobs: Vec<(bool, u64)> = (0..n)
         .map(|s| (false, s))
         .chain((0..n).map(|s| (true, s)))
         .collect();
-    let runs: Vec<DpRun> = super::run_resumable(
-        &args.out.join("checkpoint.json"),
+    let runs: Vec<DpRun> = run_resumable(
+        &args.out.join("checkpoint.cbor"),
         args.resume,
         "experiment himmelblau",
         serde_json::json!({ "seeds": n, "budget": args.budget }),
         &jobs,
-        &bar,
+        bar.as_ref(),
         |&(variant, s)| {
             if variant {
                 dp_run(&HimmelblauVariant::from_seed(s), s, args.budget)
@@ -526,7 +504,7 @@ pub fn run_dp(ctx: &Context, args: DpArgs) -> Result<()> {
             }
         },
     )?;
-    bar.finish_and_clear();
+    bar.finish();
     let mut md = String::new();
     writeln!(md, "# dp-reps on Himmelblau: every zero, every seed\n")?;
     writeln!(
@@ -562,9 +540,9 @@ pub fn run_dp(ctx: &Context, args: DpArgs) -> Result<()> {
             secs.get(secs.len() / 2).copied().unwrap_or(0.0)
         )?;
     }
-    io::write_bytes(&args.out.join("summary.md"), md.as_bytes())?;
-    io::write_json(&args.out.join("runs.json"), &runs)?;
-    write_dp_report(&args, &runs)?;
+    write::write_bytes(&args.out.join("summary.md"), md.as_bytes())?;
+    write::write_json(&args.out.join("runs.json"), &runs)?;
+    write_dp_report(args, &runs)?;
     print!("{md}");
     Ok(())
 }

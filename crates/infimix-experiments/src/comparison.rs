@@ -10,22 +10,24 @@
 //! algorithm that reports a mean with an estimated reward is scored on the
 //! mean's true reward.
 
-use crate::commands::Context;
-use crate::plot::{self, Figure, colour};
-use crate::report::Report;
-use crate::{io, progress};
+use crate::{Reporter, create_out, run_resumable, thread_pool};
 use anyhow::{Context as _, Result, anyhow, bail};
 use clap::Parser;
-use infimix::metrics::niching::{ACCURACY_LEVELS, count_global_optima, peak_ratio, success_rate};
+use infimix::metrics::niching::{ACCURACY_LEVELS, optima_reached, peak_ratio, success_rate};
 use infimix::problems::Problem;
 use infimix::problems::cec2013::Cec2013;
 use infimix::problems::himmelblau::Himmelblau;
-use infimix::search::algorithms::build;
-use infimix::search::ask_tell::{AskTell, Solution};
+use infimix::search::ask_tell::Solution;
+use infimix::search::registry::{Algorithm, AlgorithmParams};
+use infimix::search::session::{FinalBatch, RunOptions, Session, TellOutcome, Unobserved, drive};
+use infimix_io::figures::{self as plot, Figure, colour};
+use infimix_io::report::Report;
+use infimix_io::{csv, write};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
+use std::ops::ControlFlow;
 use std::path::PathBuf;
 
 /// The algorithms compared by default.
@@ -41,7 +43,7 @@ evaluations needed to find all four, --budget evaluations) and CEC 2013 problems
 over --runs runs each (peak ratio at 1e-4, each run spends the problem's MaxFEs). Writes \
 comparison.md, comparison.json, report.html, CSV files and figures/comparison-himmelblau.png \
 under --out.\n\n\
-Every finished run is saved to OUT/checkpoint.json; --resume continues a killed \
+Every finished run is saved to OUT/checkpoint.cbor; --resume continues a killed \
 experiment to the results of an uninterrupted one.\n\n\
 Example:\n  infimix experiment comparison --runs 10 --out docs"
 )]
@@ -72,7 +74,7 @@ pub struct Args {
     #[arg(long, default_value = "out/comparison")]
     pub out: PathBuf,
     /// Continue after a crash or a kill: the runs already saved in
-    /// OUT/checkpoint.json (written after every run) are not run again, and the
+    /// OUT/checkpoint.cbor (written after every run) are not run again, and the
     /// results are those of an uninterrupted experiment.
     #[arg(long)]
     pub resume: bool,
@@ -111,44 +113,27 @@ struct CecRun {
     error: Option<String>,
 }
 
-fn dist(a: &[f64], b: &[f64]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).powi(2))
-        .sum::<f64>()
-        .sqrt()
-}
-
-/// Himmelblau optima with a reported point within 0.1 whose true |f| <= 1e-4.
+/// Himmelblau optima with a reported point within 0.1 whose true |f| <= 1e-4
+/// (the reported points evaluated again: baselines report estimates).
 fn himmelblau_found(p: &Himmelblau, optima: &[Vec<f64>], sols: &[Solution]) -> usize {
-    let good: Vec<&Solution> = sols.iter().filter(|s| p.evaluate(&s.x) >= -1e-4).collect();
-    optima
+    let evaluated: Vec<Solution> = sols
         .iter()
-        .filter(|o| good.iter().any(|s| dist(&s.x, o) < 0.1))
-        .count()
+        .map(|s| Solution {
+            reward: p.evaluate(&s.x),
+            ..s.clone()
+        })
+        .collect();
+    optima_reached(optima, &evaluated, 0.1, -1e-4)
 }
 
-/// Runs `algo` until `budget` (no partial batch), an empty batch, or — when
-/// `stop_on_algorithm` — the algorithm's own stop rule; calls `after` after each
-/// iteration.
-fn drive(
-    a: &mut dyn AskTell,
-    p: &dyn Problem,
-    budget: usize,
-    stop_on_algorithm: bool,
-    after: &mut dyn FnMut(&dyn AskTell),
-) -> Result<()> {
-    loop {
-        if a.evaluations() >= budget || (stop_on_algorithm && !a.stop_reasons().is_empty()) {
-            return Ok(());
-        }
-        let xs = a.ask()?;
-        if xs.is_empty() || a.evaluations() + xs.len() > budget {
-            return Ok(());
-        }
-        let r: Vec<f64> = xs.iter().map(|x| p.evaluate(x)).collect();
-        a.tell(&r)?;
-        after(a);
+/// The options of a comparison run: `budget` evaluations in whole batches,
+/// stopping when the algorithm does if `stop_on_algorithm`.
+fn options(budget: usize, stop_on_algorithm: bool) -> RunOptions {
+    RunOptions {
+        final_batch: FinalBatch::Skip,
+        stop_on_algorithm,
+        keep_trace: false,
+        ..RunOptions::budget(budget)
     }
 }
 
@@ -156,25 +141,26 @@ fn himmelblau_run(algo: &str, seed: u64, budget: usize) -> Result<HimmelblauRun>
     let t = std::time::Instant::now();
     let p = Himmelblau::new();
     let optima = p.known_optima().unwrap_or_default();
-    let mut a = build(algo, seed, p.bounds().clone())?;
+    let a = Algorithm::by_name(algo, p.bounds().clone(), seed)?;
     let mut trace = vec![(0usize, 0usize)];
     let mut at = None;
-    drive(a.as_mut(), &p, budget, true, &mut |a| {
-        let f = himmelblau_found(&p, &optima, &a.solutions());
+    let session = drive(a, &p, options(budget, true), &mut |s: &Session, _: &TellOutcome| {
+        let f = himmelblau_found(&p, &optima, &s.solutions());
         if trace.last().is_some_and(|&(_, g)| g != f) {
-            trace.push((a.evaluations(), f));
+            trace.push((s.evaluations(), f));
         }
         if at.is_none() && f == optima.len() {
-            at = Some(a.evaluations());
+            at = Some(s.evaluations());
         }
+        Ok(ControlFlow::Continue(()))
     })
     .with_context(|| format!("{algo} on himmelblau, seed {seed}"))?;
     Ok(HimmelblauRun {
         algorithm: algo.to_string(),
         seed,
-        found: himmelblau_found(&p, &optima, &a.solutions()),
+        found: himmelblau_found(&p, &optima, &session.solutions()),
         evaluations_to_all: at,
-        evaluations: a.evaluations(),
+        evaluations: session.evaluations(),
         trace,
         seconds: t.elapsed().as_secs_f64(),
         error: None,
@@ -183,35 +169,16 @@ fn himmelblau_run(algo: &str, seed: u64, budget: usize) -> Result<HimmelblauRun>
 
 fn cec_run(algo: &str, p: &Cec2013, run: usize) -> Result<CecRun> {
     let t = std::time::Instant::now();
-    let mut a = build(algo, run as u64, p.bounds().clone())?;
-    drive(a.as_mut(), p, p.max_fes(), false, &mut |_| {})
+    let a = Algorithm::by_name(algo, p.bounds().clone(), run as u64)?;
+    let session = drive(a, p, options(p.max_fes(), false), &mut Unobserved)
         .with_context(|| format!("{algo} on cec2013:{}, run {run}", p.problem()))?;
-    let sols: Vec<(Vec<f64>, f64)> = a
-        .solutions()
-        .into_iter()
-        .map(|s| {
-            let f = p.evaluate(&s.x);
-            (s.x, f)
-        })
-        .collect();
-    let found = ACCURACY_LEVELS
-        .iter()
-        .map(|&eps| {
-            count_global_optima(
-                &sols,
-                p.f_star(),
-                p.n_global_optima(),
-                p.niche_radius(),
-                eps,
-            )
-        })
-        .collect::<infimix::Result<Vec<_>>>()?;
+    let points: Vec<Vec<f64>> = session.solutions().into_iter().map(|s| s.x).collect();
     Ok(CecRun {
         algorithm: algo.to_string(),
         problem: p.problem(),
         run,
-        evaluations: a.evaluations(),
-        found,
+        evaluations: session.evaluations(),
+        found: p.optima_found(&points)?,
         seconds: t.elapsed().as_secs_f64(),
         error: None,
     })
@@ -308,9 +275,9 @@ fn parse_algos(s: &str) -> Result<Vec<String>> {
     if algos.is_empty() {
         bail!("--algos is empty; give e.g. {DEFAULT_ALGORITHMS}");
     }
-    let b = Himmelblau::new();
     for a in &algos {
-        build(a, 0, b.bounds().clone()).map_err(|e| anyhow!("--algos: {e}"))?;
+        a.parse::<AlgorithmParams>()
+            .map_err(|e| anyhow!("--algos: {e}"))?;
     }
     Ok(algos)
 }
@@ -321,12 +288,12 @@ fn median(v: &mut [usize]) -> Option<usize> {
 }
 
 /// `infimix experiment comparison`.
-pub fn run(ctx: &Context, args: Args) -> Result<()> {
+pub fn run(args: &Args, reporter: &dyn Reporter) -> Result<()> {
     let algos = parse_algos(&args.algos)?;
     let problems = if args.problems.trim() == "none" {
         Vec::new()
     } else {
-        crate::commands::bench::niching::parse_problems(&args.problems)?
+        crate::niching::parse_problems(&args.problems)?
     };
     if args.seeds == 0 && problems.is_empty() {
         bail!("nothing to run: --seeds 0 and --problems none");
@@ -341,9 +308,8 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
                 .with_context(|| format!("CEC 2013 problem {p}"))
         })
         .collect::<Result<_>>()?;
-    std::fs::create_dir_all(args.out.join("figures"))
-        .with_context(|| format!("cannot create {}", args.out.display()))?;
-    let pool = crate::commands::solve::pool(args.threads)?;
+    create_out(&args.out.join("figures"))?;
+    let pool = thread_pool(args.threads)?;
     let started = std::time::Instant::now();
 
     // Himmelblau's runs, then CEC 2013's; a failed run is recorded as such.
@@ -353,7 +319,7 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
             (0..instances.len()).flat_map(move |i| (0..args.runs).map(move |r| Job::Cec(a, i, r)))
         }))
         .collect();
-    let bar = progress::bar(jobs.len() as u64, "runs", ctx.quiet);
+    let bar = reporter.bar(jobs.len() as u64, "runs");
     let key = serde_json::json!({
         "algorithms": algos,
         "seeds": args.seeds,
@@ -362,13 +328,13 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
         "runs": args.runs,
     });
     let all = pool.install(|| {
-        super::run_resumable(
-            &args.out.join("checkpoint.json"),
+        run_resumable(
+            &args.out.join("checkpoint.cbor"),
             args.resume,
             "experiment comparison",
             key,
             &jobs,
-            &bar,
+            bar.as_ref(),
             |&job| -> Result<JobRun> {
                 Ok(match job {
                     Job::Himmelblau(a, s) => JobRun::Himmelblau(
@@ -402,7 +368,7 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
             },
         )
     })?;
-    bar.finish_and_clear();
+    bar.finish();
     let wall = started.elapsed().as_secs_f64();
     let (mut hb, mut cec) = (Vec::new(), Vec::new());
     for r in all {
@@ -442,10 +408,10 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
     if args.seeds > 0 {
         plot::save(&args.out.join("figures/comparison-himmelblau.png"), &fig)?;
     }
-    let (md, html) = report(&args, &algos, &instances, &hb, &cec, wall, &pool, &fig)?;
-    io::write_bytes(&args.out.join("comparison.md"), md.as_bytes())?;
+    let (md, html) = report(args, &algos, &instances, &hb, &cec, wall, &pool, &fig)?;
+    write::write_bytes(&args.out.join("comparison.md"), md.as_bytes())?;
     html.write(&args.out.join("report.html"))?;
-    write_csvs(&args, &hb, &cec)?;
+    write_csvs(args, &hb, &cec)?;
     #[derive(Serialize)]
     struct Out<'a> {
         algorithms: &'a [String],
@@ -458,7 +424,7 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
         himmelblau: &'a [HimmelblauRun],
         cec2013: &'a [CecRun],
     }
-    io::write_json(
+    write::write_json(
         &args.out.join("comparison.json"),
         &Out {
             algorithms: &algos,
@@ -508,7 +474,7 @@ fn write_csvs(args: &Args, hb: &[HimmelblauRun], cec: &[CecRun]) -> Result<()> {
             ]
         })
         .collect();
-    io::write_csv(
+    csv::write_csv(
         &args.out.join("himmelblau.csv"),
         &[
             "algorithm",
@@ -543,7 +509,7 @@ fn write_csvs(args: &Args, hb: &[HimmelblauRun], cec: &[CecRun]) -> Result<()> {
             row
         })
         .collect();
-    io::write_csv(&args.out.join("cec2013.csv"), &header, &rows)
+    csv::write_csv(&args.out.join("cec2013.csv"), &header, &rows)
 }
 
 /// comparison.md and report.html: the same tables.
