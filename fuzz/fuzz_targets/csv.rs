@@ -1,14 +1,8 @@
-//! The CSV readers: points (`io::read_points`, line-numbered errors) and
-//! rewards (`state_file::parse_rewards`). Any input must give a value or an
-//! error, never a panic; accepted values are finite and of the right shape.
+//! The CSV readers: points (`infimix_io::csv::read_points`, line-numbered
+//! errors) and rewards (`infimix_io::csv::parse_rewards`). Any input must give
+//! a value or an error, never a panic; accepted values are finite and of the
+//! right shape.
 #![no_main]
-
-#[path = "../../crates/infimix-cli/src/io.rs"]
-#[allow(dead_code)]
-mod io;
-#[path = "../../crates/infimix-cli/src/state_file.rs"]
-#[allow(dead_code)]
-mod state_file;
 
 use libfuzzer_sys::fuzz_target;
 use std::sync::OnceLock;
@@ -22,13 +16,13 @@ fn scratch() -> &'static std::path::Path {
 fuzz_target!(|data: &[u8]| {
     let path = scratch().join("points.csv");
     std::fs::write(&path, data).expect("write the input");
-    if let Ok(p) = io::read_points(&path) {
+    if let Ok(p) = infimix_io::csv::read_points(&path) {
         assert!(p.n > 0 && p.d > 0);
         assert_eq!(p.data.len(), p.n * p.d);
         assert!(p.data.iter().all(|v| v.is_finite()));
     }
     for expected in [1, 3] {
-        if let Ok(r) = state_file::parse_rewards(data, "fuzz", expected) {
+        if let Ok(r) = infimix_io::csv::parse_rewards(data, "fuzz", expected) {
             assert_eq!(r.len(), expected);
             assert!(r.iter().all(|v| v.is_finite()));
         }

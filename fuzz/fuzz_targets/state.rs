@@ -1,22 +1,18 @@
-//! The state-file reader (`state_file::parse_state`): any input gives a state
-//! or an error, never a panic; an accepted state written back reads back.
+//! The state-file reader (`infimix::persist::StateFile::from_text`): any input
+//! gives a state or an error, never a panic; an accepted state written back
+//! reads back to the same text.
 #![no_main]
 
-#[path = "../../crates/infimix-cli/src/io.rs"]
-#[allow(dead_code)]
-mod io;
-#[path = "../../crates/infimix-cli/src/state_file.rs"]
-#[allow(dead_code)]
-mod state_file;
-
+use infimix::persist::StateFile;
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    let Ok(state) = state_file::parse_state(data, "fuzz") else {
+    let Ok(state) = StateFile::from_text(data, "fuzz") else {
         return;
     };
     let text = state.to_text().expect("an accepted state can be written");
-    if let Err(e) = state_file::parse_state(text.as_bytes(), "again") {
-        panic!("our own state file does not read back: {e:#}");
+    match StateFile::from_text(text.as_bytes(), "again") {
+        Ok(again) => assert_eq!(again.to_text().expect("written again"), text),
+        Err(e) => panic!("our own state file does not read back: {e}"),
     }
 });

@@ -19,9 +19,10 @@ use infimix::dpmm::split_merge::SplitMergeParams;
 use infimix::dpmm::vi::{ViParams, fit_vi};
 use infimix::niw::NiwPrior;
 use infimix::problems::Bounds;
-use infimix::search::ask_tell::{AskTell, StopReason};
-use infimix::search::config::RunConfig;
-use infimix::search::state::{STATE_FORMAT_VERSION, Session, describe_stop};
+use infimix::persist::StateFile;
+use infimix::search::ask_tell::AskTell;
+use infimix::search::config::{RunConfig, RunSpec};
+use infimix::search::session::Session;
 use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
 use numpy::{PyReadonlyArray3, PyUntypedArrayMethods};
@@ -398,60 +399,43 @@ fn mixture_sample<'py>(
     Ok((to_array2(py, xs, n, d)?, Array1::from(ks).into_pyarray(py)))
 }
 
-/// The tag of a pickled [`AskTellRun`]: a format name and the library's state
-/// format version, so that a pickle from another version is refused by name.
-const PICKLE_TAG: &str = "infimix-session";
-
-/// One ask/tell run of a policy-search algorithm: the library's
-/// [`Session`] (the driver as a state machine, as the command line's
-/// `init`/`ask`/`tell` use it), built from a run configuration.
+/// One ask/tell run of a policy-search algorithm: the library's [`Session`]
+/// (the one run loop, as the command line's `init`/`ask`/`tell` use it), built
+/// from a run configuration resolved by the library.
 #[pyclass(module = "infimix._core")]
 struct AskTellRun {
     config: RunConfig,
+    bounds: Bounds,
     session: Session,
 }
 
 #[pymethods]
 impl AskTellRun {
-    /// A run from the JSON text of a [`RunConfig`] (the keys of a run file:
-    /// seed, budget, max_iterations, target, full_budget, bounds and
-    /// [algorithm] with `name` and hyperparameters; unknown keys are errors
-    /// naming the key). `algo` is the algorithm's name as the command line
-    /// reads it (`dp-reps`, `hireps:K`, ...): the `[algorithm]` table starts
-    /// from its defaults and the config's algorithm keys override them.
+    /// A run from the JSON text of a run file's settings (the keys of a run
+    /// file: seed, budget, max_iterations, target, full_budget, bounds, and
+    /// `algorithm`: the hyperparameters, grouped as in a run file's
+    /// `[algorithm]` table; unknown or misplaced keys are errors naming the
+    /// key). `algo` is the algorithm's or preset's name (`dp-reps`,
+    /// `dp-reps-hd`, `hireps:K`, ...): its defaults are what the
+    /// hyperparameters replace.
     #[new]
     fn new(py: Python<'_>, algo: &str, config_json: &str) -> PyResult<Self> {
-        let (config, session) = guarded(py, || {
-            let mut value: serde_json::Value = serde_json::from_str(config_json)
+        let (config, bounds, session) = guarded(py, || {
+            let mut tree: serde_json::Value = serde_json::from_str(config_json)
                 .map_err(|e| Error::param(format!("run configuration: {e}")))?;
-            let base = infimix::search::state::AlgorithmParams::from_name(algo)?;
-            let mut algorithm = serde_json::to_value(&base)
-                .map_err(|e| Error::numerical(format!("algorithm defaults: {e}")))?;
-            if let (Some(a), Some(user)) = (
-                algorithm.as_object_mut(),
-                value.get("algorithm").and_then(|v| v.as_object()),
-            ) {
-                for (k, v) in user {
-                    a.insert(k.clone(), v.clone());
-                }
+            if let Some(a) = tree.get_mut("algorithm").and_then(|a| a.as_object_mut()) {
+                a.insert("name".into(), serde_json::Value::String(algo.to_string()));
             }
-            value["algorithm"] = algorithm;
-            let config: RunConfig = serde_json::from_value(value).map_err(|e| {
-                Error::param(format!(
-                    "{e}; the hyperparameters of {algo} are the fields of its params type \
-                     (see docs/python.md)"
-                ))
-            })?;
-            config.validate()?;
-            let bounds = config
-                .bounds
-                .as_ref()
-                .ok_or_else(|| Error::param("the run needs bounds"))?
-                .to_bounds()?;
-            let session = config.new_session(bounds)?;
-            Ok((config, session))
+            let config = RunSpec::from_tree(tree)?.resolve()?;
+            let bounds = config.search_box(None)?;
+            let session = config.new_session(bounds.clone())?;
+            Ok((config, bounds, session))
         })?;
-        Ok(AskTellRun { config, session })
+        Ok(AskTellRun {
+            config,
+            bounds,
+            session,
+        })
     }
 
     /// The next batch, an (n, d) array; (0, d) once the run has finished.
@@ -474,6 +458,32 @@ impl AskTellRun {
         guarded(py, || session.tell(r).map(|_| ()))
     }
 
+    /// One iteration of the run loop ([`Session::step`]): asks, calls
+    /// `evaluate(X)` with the batch (an (n, d) array) for its rewards
+    /// (maximised, one per row), checks them and tells them. Returns False once
+    /// the run has finished (and `evaluate` is not called).
+    fn step(&mut self, py: Python<'_>, evaluate: Bound<'_, PyAny>) -> PyResult<bool> {
+        let d = self.session.algorithm().dim();
+        // A Python error inside the evaluation is kept and raised as it is.
+        let mut raised: Option<PyErr> = None;
+        let mut objective = |batch: &[Vec<f64>]| -> infimix::Result<Vec<f64>> {
+            let n = batch.len();
+            let call = || -> PyResult<Vec<f64>> {
+                let x = to_array2(py, batch.iter().flatten().copied().collect(), n, d)?;
+                evaluate.call1((x,))?.extract::<Vec<f64>>()
+            };
+            call().map_err(|e| {
+                raised = Some(e);
+                Error::input("the objective raised an exception")
+            })
+        };
+        let step = self.session.step(&mut objective);
+        if let Some(e) = raised {
+            return Err(e);
+        }
+        step.map(|s| s.is_some()).map_err(to_py_err)
+    }
+
     /// The points asked and not yet told (None when nothing is pending).
     fn pending(&self) -> Option<usize> {
         self.session.pending()
@@ -484,17 +494,7 @@ impl AskTellRun {
         self.session
             .stop_reasons()
             .iter()
-            .map(|r| {
-                let name = match r {
-                    StopReason::Budget => "budget",
-                    StopReason::MaxIterations => "max_iterations",
-                    StopReason::TargetReached => "target_reached",
-                    StopReason::Converged => "converged",
-                    StopReason::FlatRewards => "flat_rewards",
-                    _ => "other",
-                };
-                (name.to_string(), describe_stop(std::slice::from_ref(r)))
-            })
+            .map(|r| (r.key().to_string(), r.to_string()))
             .collect()
     }
 
@@ -547,46 +547,25 @@ impl AskTellRun {
             .map_err(|e| PyRuntimeError::new_err(format!("cannot write the configuration: {e}")))
     }
 
-    /// The complete state, as bytes (CBOR, which keeps every float, infinities
-    /// included, exactly): what pickling stores.
+    /// The complete state, as bytes: the text of an infimix state file (what
+    /// `infimix init` writes; `infimix status --state FILE` reads it), what
+    /// pickling stores.
     fn to_bytes<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
-        let mut buf = Vec::new();
-        ciborium::into_writer(
-            &(
-                PICKLE_TAG,
-                STATE_FORMAT_VERSION,
-                &self.config,
-                &self.session,
-            ),
-            &mut buf,
-        )
-        .map_err(|e| PyRuntimeError::new_err(format!("cannot serialise the run: {e}")))?;
-        Ok(PyBytes::new(py, &buf))
+        let state = StateFile::new(self.config.clone(), self.bounds.clone(), self.session.clone());
+        let text = guarded(py, || state.to_text())?;
+        Ok(PyBytes::new(py, text.as_bytes()))
     }
 
-    /// The run saved by `to_bytes`, continuing exactly where it was.
+    /// The run saved by `to_bytes` (or any infimix state file), continuing
+    /// exactly where it was.
     #[staticmethod]
     fn from_bytes(py: Python<'_>, data: &[u8]) -> PyResult<Self> {
-        let (config, session) = guarded(py, || {
-            let (tag, version, config, session): (String, u32, RunConfig, Session) =
-                ciborium::from_reader(data).map_err(|e| {
-                    Error::input(format!(
-                        "not a pickled infimix optimizer, or a damaged one ({e})"
-                    ))
-                })?;
-            if tag != PICKLE_TAG {
-                return Err(Error::input("not a pickled infimix optimizer"));
-            }
-            if version != STATE_FORMAT_VERSION {
-                return Err(Error::input(format!(
-                    "the optimizer was pickled with state format version {version}, but this \
-                     infimix reads version {STATE_FORMAT_VERSION}; unpickle it with the infimix \
-                     that pickled it"
-                )));
-            }
-            Ok((config, session))
-        })?;
-        Ok(AskTellRun { config, session })
+        let state = guarded(py, || StateFile::from_text(data, "the pickled optimizer"))?;
+        Ok(AskTellRun {
+            config: state.config,
+            bounds: state.bounds,
+            session: state.session,
+        })
     }
 }
 
@@ -694,10 +673,14 @@ fn check_bounds(py: Python<'_>, lower: Vec<f64>, upper: Vec<f64>) -> PyResult<()
     guarded(py, || Bounds::new(lower, upper).map(|_| ()))
 }
 
-/// The names of the algorithms (`hireps:K` and `ladips:K` take a number of options).
+/// The names of the algorithms and presets (`hireps:K` and `ladips:K` take a
+/// number of options), as the library's registry lists them.
 #[pyfunction]
 fn algorithms() -> Vec<&'static str> {
-    infimix::search::algorithms::ALGORITHMS.to_vec()
+    infimix::search::registry::ALGORITHMS
+        .iter()
+        .map(|a| a.form)
+        .collect()
 }
 
 /// The Rust half of infimix: Dirichlet-process mixture fits and ask/tell runs.

@@ -29,6 +29,7 @@ pub mod metrics;
 pub mod niw;
 pub mod persist;
 pub mod problems;
+pub mod saved;
 pub mod search;
 pub mod special;
 

@@ -67,9 +67,10 @@ class Optimizer:
         The search box: ``d`` for [-5, 5]^d, one (lower, upper) pair per
         coordinate, or a ``scipy.optimize.Bounds``.
     algo : str, default="dp-reps"
-        ``dp-reps`` (infinite-mixture REPS, finds and keeps every optimum),
-        ``dp-reps-thesis``, ``reps`` (one Gaussian), ``hireps`` / ``hireps:K``,
-        ``ladips`` / ``ladips:K`` (see :func:`infimix.algorithms`).
+        ``dp-reps`` (infinite-mixture REPS, finds and keeps every optimum), its
+        preset ``dp-reps-hd`` (for 10 to 50 parameters), ``dp-reps-thesis``,
+        ``reps`` (one Gaussian), ``hireps`` / ``hireps:K``, ``ladips`` /
+        ``ladips:K`` (see :func:`infimix.algorithms`).
     budget : int or None, default=None
         The most objective evaluations (None: 50 000).
     seed : int or None, default=None
@@ -85,10 +86,11 @@ class Optimizer:
         Spend the whole budget even when the algorithm reports that it
         converged.
     **hyperparameters
-        The algorithm's hyperparameters by name, e.g. ``epsilon=1.0``
-        (the fields of its params type in the Rust library, as in an
-        ``infimix`` run file's ``[algorithm]`` table; an unknown name is an
-        error naming it).
+        The algorithm's hyperparameters by name, e.g. ``epsilon=1.0``, and its
+        groups as dicts, e.g. ``exploration={"samples": 400}`` (the keys of an
+        ``infimix`` run file's ``[algorithm]`` table and its subtables, which
+        ``infimix solve --print-config`` lists; an unknown or misplaced name is
+        an error that names it).
 
     Pickling an optimizer saves its complete state: the unpickled one asks the
     same batches as the original would have.
@@ -221,15 +223,16 @@ class Optimizer:
         -------
         OptimizeResult
         """
-        while True:
-            X = self.ask()
-            if len(X) == 0:
-                return self.result
+        def evaluate(X):
             rows = list(X)
             values = list(map(f, rows) if executor is None else executor.map(f, rows))
-            self.tell(X, [float(v) for v in values])
+            return self._reward(np.asarray([float(v) for v in values], dtype=np.float64)).tolist()
+
+        # One iteration of the library's run loop per step: ask, evaluate, tell.
+        while self._run.step(evaluate):
             if callback is not None:
                 callback(self)
+        return self.result
 
     def __getstate__(self):
         return {"run": self._run.to_bytes(), "maximize": self.maximize}

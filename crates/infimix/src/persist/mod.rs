@@ -27,7 +27,7 @@
 //! written with the shortest representation that reads back to the same bits
 //! (serde_json's `float_roundtrip`), so a restored run continues bit for bit;
 //! the few values that may be infinite or NaN are written as strings
-//! ([`float`]).
+//! ([`crate::saved::float`]).
 //!
 //! # Versions
 //!
@@ -37,7 +37,6 @@
 //! them) is converted to version 2 when it is read ([`v1`]) and continues to
 //! the same result; files are always written as the current version.
 
-pub mod float;
 pub mod v1;
 
 use crate::error::{Error, Result};
@@ -52,7 +51,8 @@ use crate::search::ask_tell::{AskTell, IterationDiagnostics, StopReason};
 use crate::search::config::RunConfig;
 use crate::search::registry::Algorithm;
 use crate::search::session::{Evaluated, RunOptions, Session};
-use float::Float;
+use crate::saved::float::Float;
+use crate::saved::check_points;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
@@ -325,21 +325,4 @@ impl SessionSaved {
         s.pending = self.pending;
         Ok(s)
     }
-}
-
-/// The error unless every point of `points` has `d` finite values; `what`
-/// names them.
-pub(crate) fn check_points(what: &str, points: &[Vec<f64>], d: usize) -> Result<()> {
-    for (i, x) in points.iter().enumerate() {
-        if x.len() != d {
-            return Err(Error::input(format!(
-                "{what}: point {i} has {} values, not {d}",
-                x.len()
-            )));
-        }
-        if x.iter().any(|v| !v.is_finite()) {
-            return Err(Error::input(format!("{what}: point {i} is not finite")));
-        }
-    }
-    Ok(())
 }

@@ -319,7 +319,7 @@ pub struct DpRepsThesisSaved {
     bounds: Bounds,
     mixture: Option<Mixture>,
     pending: Option<PendingSaved>,
-    #[serde(with = "crate::persist::float::vec")]
+    #[serde(with = "crate::saved::float::vec")]
     component_rewards: Vec<f64>,
     iteration: usize,
     evaluations: usize,
@@ -368,7 +368,7 @@ impl DpRepsThesisSaved {
             .map(|m| MixtureSearch::new(m, self.bounds, a.params.max_resamples))
             .transpose()?;
         if let Some(p) = &self.pending {
-            crate::persist::check_points("dp-reps-thesis: the pending batch", &p.points, d)?;
+            crate::saved::check_points("dp-reps-thesis: the pending batch", &p.points, d)?;
             let max_label = if k == 0 { 1 } else { k };
             if p.labels.len() != p.points.len() || p.labels.iter().any(|&l| l >= max_label) {
                 return Err(Error::input(

@@ -713,7 +713,7 @@ pub struct OptionSearchSaved<R> {
 struct OptionSaved {
     distribution: GaussianSaved,
     best_x: Option<Vec<f64>>,
-    #[serde(with = "crate::persist::float")]
+    #[serde(with = "crate::saved::float")]
     best_reward: f64,
 }
 
@@ -771,7 +771,7 @@ impl<R: OptionRule> OptionSearchSaved<R> {
         let max_resamples = a.params.options().max_resamples;
         for (slot, o) in a.mixture.options.iter_mut().zip(self.options) {
             if let Some(x) = &o.best_x {
-                crate::persist::check_points(&format!("{algo}: a best sample"), std::slice::from_ref(x), d)?;
+                crate::saved::check_points(&format!("{algo}: a best sample"), std::slice::from_ref(x), d)?;
             }
             *slot = OptionPolicy {
                 dist: GaussianSearch::restore(o.distribution, self.bounds.clone(), max_resamples)?,
@@ -781,7 +781,7 @@ impl<R: OptionRule> OptionSearchSaved<R> {
         }
         a.mixture.gating = self.gating;
         if let Some(b) = &self.pending {
-            crate::persist::check_points(&format!("{algo}: the pending batch"), &b.points, d)?;
+            crate::saved::check_points(&format!("{algo}: the pending batch"), &b.points, d)?;
             if b.labels.len() != b.points.len() || b.labels.iter().any(|&l| l >= k) {
                 return Err(Error::input(format!(
                     "{algo}: the pending batch's labels do not match its points and options"

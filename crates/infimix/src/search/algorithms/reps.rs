@@ -415,7 +415,7 @@ impl RepsSaved {
         let mut r = Reps::new(self.params.validate(d)?, self.bounds.clone(), self.seed)?;
         r.dist = GaussianSearch::restore(self.distribution, self.bounds, r.params.max_resamples)?;
         if let Some(p) = &self.pending {
-            crate::persist::check_points("reps: the pending batch", p, d)?;
+            crate::saved::check_points("reps: the pending batch", p, d)?;
         }
         r.pending = self.pending;
         r.iteration = self.iteration;

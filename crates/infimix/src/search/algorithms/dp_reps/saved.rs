@@ -6,7 +6,7 @@ use super::explore::Candidate;
 use super::subpolicy::SubPolicy;
 use super::{Batch, DpReps, DpRepsParams, Group};
 use crate::error::{Error, Result};
-use crate::persist::check_points;
+use crate::saved::check_points;
 use crate::problems::Bounds;
 use crate::search::ask_tell::Solution;
 use crate::search::gaussian::{GaussianSaved, GaussianSearch};

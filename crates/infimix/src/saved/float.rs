@@ -2,7 +2,7 @@
 //! `"Infinity"`, `"-Infinity"` and `"NaN"` (JSON has no such numbers), every
 //! other value as the shortest number that reads back to the same bits. For
 //! the few fields of the saved forms that can hold them
-//! (`#[serde(with = "crate::persist::float")]` and its `vec` and `option`
+//! (`#[serde(with = "crate::saved::float")]` and its `vec` and `option`
 //! submodules).
 
 use serde::de::{self, Deserializer, Visitor};
