@@ -63,6 +63,27 @@ pub const FORMAT: &str = "infimix-state";
 pub const VERSION: u32 = 2;
 
 /// A saved run: its configuration, its search box and the session.
+///
+/// # Example
+///
+/// A run saved after one iteration and restored continues as if it had never
+/// stopped:
+///
+/// ```
+/// use infimix::prelude::*;
+///
+/// let config = RunConfig { seed: 5, ..RunConfig::default() };
+/// let bounds = Bounds::cube(2, -6.0, 6.0)?;
+/// let mut session = config.new_session(bounds.clone())?;
+/// let peak = |x: &[f64]| -(x[0] - 1.0).powi(2) - x[1].powi(2);
+/// let batch = session.ask()?;
+/// session.tell(&batch.iter().map(|x| peak(x)).collect::<Vec<_>>())?;
+///
+/// let text = StateFile::new(config, bounds, session.clone()).to_text()?;
+/// let mut restored = StateFile::from_text(text.as_bytes(), "run.json")?.session;
+/// assert_eq!(restored.ask()?, session.ask()?);
+/// # Ok::<(), infimix::Error>(())
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct StateFile {
     /// The effective configuration of the run (budget resolved, seed set).

@@ -194,6 +194,30 @@ impl RunConfig {
 
 /// One layer of settings of a run, everything optional: a run file, a
 /// command's flags, a caller's arguments (see the module documentation).
+///
+/// # Example
+///
+/// A run file's settings (as a tree, here written as JSON) under a flag:
+///
+/// ```
+/// use infimix::prelude::*;
+///
+/// let file = RunSpec::from_tree(serde_json::json!({
+///     "problem": "cec2013:6",
+///     "algorithm": { "name": "dp-reps", "exploration": { "samples": 400 } },
+/// }))?;
+/// let flags = RunSpec { seed: Some(3), ..RunSpec::default() };
+/// let config = flags.over(file)?.resolve()?;
+/// assert_eq!((config.seed, config.budget), (3, Some(200_000))); // the problem's MaxFEs
+/// let AlgorithmParams::DpReps(p) = &config.algorithm else { unreachable!() };
+/// assert_eq!(p.exploration.samples, Some(400));
+/// // A key in the wrong place is named, with where it belongs.
+/// let e = RunSpec::from_tree(serde_json::json!({ "algorithm": { "samples": 400 } }))?
+///     .resolve()
+///     .unwrap_err();
+/// assert!(e.to_string().contains("[algorithm.exploration]"));
+/// # Ok::<(), infimix::Error>(())
+/// ```
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct RunSpec {
     /// `problem`.

@@ -92,6 +92,21 @@ pub fn names() -> String {
 /// The hyperparameters of one algorithm, tagged by its name (the `name` key);
 /// every hyperparameter has a default (see each params type). See the module
 /// documentation.
+///
+/// # Example
+///
+/// ```
+/// use infimix::prelude::*;
+///
+/// let hireps: AlgorithmParams = "hireps:4".parse()?;
+/// assert_eq!(hireps.to_string(), "hireps:4");
+/// // A preset is a value of its algorithm's hyperparameters.
+/// let AlgorithmParams::DpReps(hd) = "dp-reps-hd".parse()? else { unreachable!() };
+/// assert_eq!(hd.exploration.stop_after_empty, 8);
+/// let algorithm = hireps.build(Bounds::cube(3, 0.0, 1.0)?, 42)?;
+/// assert_eq!(algorithm.name(), "hireps");
+/// # Ok::<(), infimix::Error>(())
+/// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "name")]
 #[non_exhaustive]

@@ -266,6 +266,30 @@ impl<A> Observer<A> for Unobserved {
 /// serialisable between steps (see the module documentation). `A` is the
 /// algorithm: the registry's [`Algorithm`] (saved in state files), or any
 /// [`AskTell`], e.g. `&mut dyn AskTell` or a type of your own.
+///
+/// # Example
+///
+/// Ask and tell by hand, with rewards computed anywhere (here: one peak at the
+/// origin):
+///
+/// ```
+/// use infimix::prelude::*;
+///
+/// let bounds = Bounds::cube(2, -1.0, 1.0)?;
+/// let algorithm = Algorithm::by_name("reps", bounds, 0)?;
+/// let mut session = Session::new(algorithm, RunOptions::budget(2_000))?;
+/// loop {
+///     let batch = session.ask()?;
+///     if batch.is_empty() {
+///         break; // the budget is used up, or the algorithm has converged
+///     }
+///     let rewards: Vec<f64> = batch.iter().map(|x| -(x[0] * x[0] + x[1] * x[1])).collect();
+///     session.tell(&rewards)?;
+/// }
+/// assert!(session.is_finished() && session.evaluations() <= 2_000);
+/// assert!(session.archive()[0].reward > -1e-2); // the best point evaluated
+/// # Ok::<(), infimix::Error>(())
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct Session<A = Algorithm> {
     pub(crate) algorithm: A,

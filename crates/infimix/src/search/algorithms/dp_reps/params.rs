@@ -10,6 +10,21 @@ use crate::search::params::{
 use serde::{Deserialize, Serialize};
 
 /// Hyperparameters of [`super::DpReps`]; every one has a default.
+///
+/// # Example
+///
+/// ```
+/// use infimix::prelude::*;
+/// use infimix::problems::himmelblau::Himmelblau;
+///
+/// let problem = Himmelblau::new();
+/// let mut params = DpRepsParams::default();
+/// params.exploration.samples = Some(300); // a group of its own
+/// let mut dp_reps = params.build(problem.bounds().clone(), 1)?;
+/// let result = run(&mut dp_reps, &problem, &RunOptions::budget(50_000))?;
+/// assert_eq!(result.solutions.len(), 4); // Himmelblau's four zeros
+/// # Ok::<(), infimix::Error>(())
+/// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct DpRepsParams {
