@@ -196,26 +196,9 @@ impl NiwPrior {
     /// The posterior given weighted sufficient statistics (Murphy 2012, 4.210-4.213).
     pub fn posterior(&self, stats: &WeightedStats) -> NiwPosterior {
         let d = self.d;
-        let w = stats.weight();
-        let kappa_n = self.kappa_0 + w;
-        let nu_n = self.nu_0 + w;
         let mut mu_n = vec![0.0; d];
-        let mut diff = vec![0.0; d];
-        for j in 0..d {
-            mu_n[j] = (self.kappa_0 * self.mu_0[j] + w * stats.mean()[j]) / kappa_n;
-            diff[j] = stats.mean()[j] - self.mu_0[j];
-        }
-        let c = if w > 0.0 {
-            self.kappa_0 * w / kappa_n
-        } else {
-            0.0
-        };
-        let mut psi_n = self.psi_0.clone();
-        for i in 0..d {
-            for j in 0..d {
-                psi_n[i * d + j] += stats.scatter()[i * d + j] + c * diff[i] * diff[j];
-            }
-        }
+        let mut psi_n = vec![0.0; d * d];
+        let (kappa_n, nu_n) = self.posterior_into(stats, &mut mu_n, &mut psi_n);
         NiwPosterior {
             d,
             mu_n,
@@ -223,6 +206,40 @@ impl NiwPrior {
             psi_n,
             nu_n,
         }
+    }
+
+    /// [`posterior`](Self::posterior) written into `mu_n` (length d) and `psi_n`
+    /// (d x d, row-major), returning (kappa_n, nu_n): the one place the update
+    /// formulas are spelt out, shared with the cluster cache, which refills its
+    /// buffers without allocating.
+    pub(crate) fn posterior_into(
+        &self,
+        stats: &WeightedStats,
+        mu_n: &mut [f64],
+        psi_n: &mut [f64],
+    ) -> (f64, f64) {
+        let d = self.d;
+        let w = stats.weight();
+        let kappa_n = self.kappa_0 + w;
+        let nu_n = self.nu_0 + w;
+        let (mean, scatter) = (stats.mean(), stats.scatter());
+        for j in 0..d {
+            mu_n[j] = (self.kappa_0 * self.mu_0[j] + w * mean[j]) / kappa_n;
+        }
+        let c = if w > 0.0 {
+            self.kappa_0 * w / kappa_n
+        } else {
+            0.0
+        };
+        let mu_0 = &self.mu_0;
+        psi_n.copy_from_slice(&self.psi_0);
+        for i in 0..d {
+            for j in 0..d {
+                psi_n[i * d + j] +=
+                    scatter[i * d + j] + c * (mean[i] - mu_0[i]) * (mean[j] - mu_0[j]);
+            }
+        }
+        (kappa_n, nu_n)
     }
 
     /// ln m(X), the log marginal likelihood of the weighted data summarised by

@@ -25,13 +25,27 @@ impl ClusterCache {
             return 0.0;
         }
         let q = self.quad(x, diff, work);
+        self.gain_of_quad(self.gain_head(w), w, q)
+    }
+
+    /// The terms of [`log_marginal_gain`](Self::log_marginal_gain) that do not
+    /// depend on the point: -(d w / 2) ln pi + ln Gamma_d((nu_n + w) / 2) -
+    /// ln Gamma_d(nu_n / 2) - (w / 2) ln|Psi_n| + (d / 2) ln(kappa_n / (kappa_n + w)).
+    fn gain_head(&self, w: f64) -> f64 {
         let d = self.d as f64;
         let k = self.kappa_n;
         -(d * w / 2.0) * LN_PI + ln_mv_gamma(self.d, (self.nu_n + w) / 2.0)
             - ln_mv_gamma(self.d, self.nu_n / 2.0)
             - (w / 2.0) * self.log_det_psi_n
             + (d / 2.0) * (k / (k + w)).ln()
-            - ((self.nu_n + w) / 2.0) * (k * w * q / (k + w)).ln_1p()
+    }
+
+    /// The gain from its point-free terms `head` and the quadratic form q:
+    /// head - ((nu_n + w) / 2) ln(1 + kappa_n w q / (kappa_n + w)).
+    #[inline]
+    fn gain_of_quad(&self, head: f64, w: f64, q: f64) -> f64 {
+        let k = self.kappa_n;
+        head - ((self.nu_n + w) / 2.0) * (k * w * q / (k + w)).ln_1p()
     }
 
     /// The log probability (up to the normaliser) of a point x of weight w
@@ -42,22 +56,20 @@ impl ClusterCache {
     #[inline]
     pub fn log_join(&mut self, x: &[f64], w: f64, diff: &mut [f64], work: &mut [f64]) -> f64 {
         let Some(slot) = weight_slot(w) else {
-            return ln_gamma(self.weight + w) - self.ln_gamma_weight()
-                + self.log_marginal_gain(x, w, diff, work);
+            return self.crp_join_of(w) + self.log_marginal_gain(x, w, diff, work);
         };
-        let d = self.d as f64;
-        let k = self.kappa_n;
         if self.join[slot].0.is_nan() {
-            let crp = ln_gamma(self.weight + w) - self.ln_gamma_weight();
-            let gain = -(d * w / 2.0) * LN_PI + ln_mv_gamma(self.d, (self.nu_n + w) / 2.0)
-                - ln_mv_gamma(self.d, self.nu_n / 2.0)
-                - (w / 2.0) * self.log_det_psi_n
-                + (d / 2.0) * (k / (k + w)).ln();
-            self.join[slot] = (crp, gain);
+            self.join[slot] = (self.crp_join_of(w), self.gain_head(w));
         }
-        let (crp, gain) = self.join[slot];
+        let (crp, head) = self.join[slot];
         let q = self.quad(x, diff, work);
-        crp + (gain - ((self.nu_n + w) / 2.0) * (k * w * q / (k + w)).ln_1p())
+        crp + self.gain_of_quad(head, w, q)
+    }
+
+    /// ln Gamma(W_k + w) - ln Gamma(W_k), the weighted Chinese-restaurant term of
+    /// joining, for any w (also w = 1, where it equals ln W_k up to rounding).
+    fn crp_join_of(&self, w: f64) -> f64 {
+        ln_gamma(self.weight + w) - self.ln_gamma_weight()
     }
 
     /// ln Gamma(W_k), for the Chinese-restaurant term of a non-unit weight

@@ -174,29 +174,9 @@ impl ClusterCache {
         count: usize,
     ) -> Result<()> {
         // Murphy 2012, 4.210-4.213, written into the existing buffers (no allocation).
-        let d = self.d;
-        let w = stats.weight();
-        let (kappa_0, mu_0) = (prior.kappa_0(), prior.mu_0());
-        self.weight = w;
+        self.weight = stats.weight();
         self.count = count;
-        self.kappa_n = kappa_0 + w;
-        self.nu_n = prior.nu_0() + w;
-        let c = if w > 0.0 {
-            kappa_0 * w / self.kappa_n
-        } else {
-            0.0
-        };
-        let (mean, scatter) = (stats.mean(), stats.scatter());
-        for j in 0..d {
-            self.mu_n[j] = (kappa_0 * mu_0[j] + w * mean[j]) / self.kappa_n;
-        }
-        self.psi_n.copy_from_slice(prior.psi_0());
-        for i in 0..d {
-            for j in 0..d {
-                self.psi_n[i * d + j] +=
-                    scatter[i * d + j] + c * (mean[i] - mu_0[i]) * (mean[j] - mu_0[j]);
-            }
-        }
+        (self.kappa_n, self.nu_n) = prior.posterior_into(stats, &mut self.mu_n, &mut self.psi_n);
         self.recompute_gammas();
         self.refactorise()?;
         Ok(())
