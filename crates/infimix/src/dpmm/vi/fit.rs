@@ -1,0 +1,94 @@
+//! [`fit_vi`]: iterations and merge rounds until the stopping rule, then the
+//! fitted mixture of the final state.
+
+use super::params::ViParams;
+use super::state::{ViState, ViStepStats};
+use crate::dpmm::mixture::Mixture;
+use crate::error::Result;
+use crate::niw::NiwPrior;
+use rand::Rng;
+
+/// The result of [`fit_vi`].
+#[derive(Debug, Clone)]
+pub struct ViFit {
+    /// The fitted mixture of the active components ([`ViState::mixture`]).
+    pub mixture: Mixture,
+    /// Labels 0..K-1 in mixture order, one per point ([`ViState::labels`]).
+    pub labels: Vec<usize>,
+    /// The ELBO after each iteration (non-decreasing).
+    pub elbo: Vec<f64>,
+    /// Whether the stopping rule was met before `max_iter`.
+    pub converged: bool,
+    /// Iterations run.
+    pub n_iter: usize,
+    /// E\[alpha\] at the end.
+    pub alpha: f64,
+    /// For each mixture component, its index k in 0..T.
+    pub components: Vec<usize>,
+    /// The final responsibilities r_ik over all T components, n x T row-major.
+    pub responsibilities: Vec<f64>,
+    /// Per-iteration diagnostics.
+    pub trace: Vec<ViStepStats>,
+}
+
+/// Fits the DP mixture by variational inference: [`ViState::new`], then
+/// iterations and merge rounds as the module docs say (stop when the ELBO's relative
+/// change is at most `params.tol` and no merge is accepted, or after
+/// `params.max_iter` iterations), and returns the fitted mixture of the final state.
+pub fn fit_vi<R: Rng + ?Sized>(
+    prior: NiwPrior,
+    data: &[f64],
+    weights: Option<&[f64]>,
+    params: &ViParams,
+    rng: &mut R,
+) -> Result<ViFit> {
+    ViState::new(prior, data, weights, params, rng)?.fit()
+}
+
+impl ViState {
+    /// What [`fit_vi`] does after [`ViState::new`]: iterations and merge rounds
+    /// until the stopping rule (or `max_iter` iterations in all), then the fitted
+    /// mixture of the final state. Separate so that a caller can time the
+    /// initialisation apart from the iterations.
+    pub fn fit(mut self) -> Result<ViFit> {
+        let params = self.params().clone();
+        let st = &mut self;
+        let mut trace = Vec::with_capacity(params.max_iter);
+        // Merge rounds are tried once the ELBO has nearly settled (relative change
+        // <= min(100 tol, 1e-3)), again after each round that accepted a move, and
+        // always before stopping.
+        let merges = params.merge_trials > 0;
+        let loose = (100.0 * params.tol).min(1e-3).max(params.tol);
+        let mut armed = merges;
+        while st.n_iter() < params.max_iter {
+            let s = st.step()?;
+            let settled = s.change.is_some_and(|c| c.abs() <= loose * s.elbo.abs());
+            let converged = s.converged;
+            trace.push(s);
+            if merges && (converged || (armed && settled)) {
+                let moved = st.merge_round()?;
+                if !moved.is_empty() {
+                    st.clear_converged();
+                    trace.extend(moved);
+                    armed = true;
+                    continue;
+                }
+                armed = false;
+            }
+            if converged {
+                break;
+            }
+        }
+        Ok(ViFit {
+            mixture: st.mixture()?,
+            labels: st.labels()?,
+            elbo: st.elbo().to_vec(),
+            converged: st.converged(),
+            n_iter: st.n_iter(),
+            alpha: st.expected_alpha(),
+            components: st.active_components(),
+            responsibilities: st.take_responsibilities(),
+            trace,
+        })
+    }
+}
