@@ -53,19 +53,27 @@ pub enum ViMove {
     Reorder,
 }
 
-/// The part of the state that a rejected move restores.
+/// q(z), q(v), q(theta) and q(alpha) with what the updates derive from them: the
+/// part of the state that a rejected move restores.
 #[derive(Debug, Clone)]
-struct Snapshot {
+struct Factors {
+    /// r_ik, n x T row-major.
     resp: Vec<f64>,
+    /// N_k = sum_i w_i r_ik.
     nk: Vec<f64>,
+    /// sum_i w_i r_ik x_i, T x d.
     sx: Vec<f64>,
     posteriors: Vec<NiwPosterior>,
     terms: Vec<ComponentTerms>,
+    /// q(v_k) = Beta(gamma1_k, gamma2_k), k < T - 1.
     gamma1: Vec<f64>,
     gamma2: Vec<f64>,
+    /// q(alpha) = Gamma(shape, rate) (unused when alpha is fixed).
     alpha_shape: f64,
     alpha_rate: f64,
+    /// The ELBO terms that do not involve q(z), from the last update.
     global_terms: f64,
+    /// Whether the stopping rule held after the last iteration.
     converged: bool,
 }
 
@@ -92,24 +100,8 @@ pub struct ViState {
     data: Vec<f64>,
     weights: Vec<f64>,
     total_weight: f64,
-    /// r_ik, n x T row-major.
-    resp: Vec<f64>,
-    /// N_k = sum_i w_i r_ik.
-    nk: Vec<f64>,
-    /// sum_i w_i r_ik x_i, T x d.
-    sx: Vec<f64>,
-    posteriors: Vec<NiwPosterior>,
-    terms: Vec<ComponentTerms>,
-    /// q(v_k) = Beta(gamma1_k, gamma2_k), k < T - 1.
-    gamma1: Vec<f64>,
-    gamma2: Vec<f64>,
-    /// q(alpha) = Gamma(shape, rate) (unused when alpha is fixed).
-    alpha_shape: f64,
-    alpha_rate: f64,
-    /// The ELBO terms that do not involve q(z), from the last update.
-    global_terms: f64,
+    q: Factors,
     elbo: Vec<f64>,
-    converged: bool,
 }
 
 impl ViState {
@@ -151,18 +143,20 @@ impl ViState {
             data: data.to_vec(),
             weights,
             total_weight,
-            resp,
-            nk: vec![0.0; t],
-            sx: vec![0.0; t * d],
-            posteriors: vec![empty; t],
-            terms: Vec::new(),
-            gamma1: vec![1.0; t - 1],
-            gamma2: vec![alpha0; t - 1],
-            alpha_shape,
-            alpha_rate,
-            global_terms: 0.0,
+            q: Factors {
+                resp,
+                nk: vec![0.0; t],
+                sx: vec![0.0; t * d],
+                posteriors: vec![empty; t],
+                terms: Vec::new(),
+                gamma1: vec![1.0; t - 1],
+                gamma2: vec![alpha0; t - 1],
+                alpha_shape,
+                alpha_rate,
+                global_terms: 0.0,
+                converged: false,
+            },
             elbo: Vec::new(),
-            converged: false,
             prior,
             params: params.clone(),
         };
@@ -179,7 +173,7 @@ impl ViState {
     fn step_after(&mut self, kind: ViMove) -> Result<ViStepStats> {
         self.update_globals()?;
         let lse = self.update_responsibilities();
-        let elbo = lse + self.global_terms;
+        let elbo = lse + self.q.global_terms;
         if !elbo.is_finite() {
             return Err(Error::numerical(format!(
                 "the ELBO is {elbo} at iteration {}; check the data scale and the prior",
@@ -187,7 +181,7 @@ impl ViState {
             )));
         }
         let change = self.elbo.last().map(|prev| elbo - prev);
-        self.converged = self.params.tol > 0.0
+        self.q.converged = self.params.tol > 0.0
             && change.is_some_and(|c| c.abs() <= self.params.tol * elbo.abs());
         self.elbo.push(elbo);
         Ok(ViStepStats {
@@ -196,39 +190,9 @@ impl ViState {
             change,
             alpha: self.expected_alpha(),
             active: self.active_components().len(),
-            converged: self.converged,
+            converged: self.q.converged,
             kind,
         })
-    }
-
-    fn snapshot(&self) -> Snapshot {
-        Snapshot {
-            resp: self.resp.clone(),
-            nk: self.nk.clone(),
-            sx: self.sx.clone(),
-            posteriors: self.posteriors.clone(),
-            terms: self.terms.clone(),
-            gamma1: self.gamma1.clone(),
-            gamma2: self.gamma2.clone(),
-            alpha_shape: self.alpha_shape,
-            alpha_rate: self.alpha_rate,
-            global_terms: self.global_terms,
-            converged: self.converged,
-        }
-    }
-
-    fn restore(&mut self, s: Snapshot) {
-        self.resp = s.resp;
-        self.nk = s.nk;
-        self.sx = s.sx;
-        self.posteriors = s.posteriors;
-        self.terms = s.terms;
-        self.gamma1 = s.gamma1;
-        self.gamma2 = s.gamma2;
-        self.alpha_shape = s.alpha_shape;
-        self.alpha_rate = s.alpha_rate;
-        self.global_terms = s.global_terms;
-        self.converged = s.converged;
     }
 
     /// Applies `change` to the responsibilities, runs one iteration and keeps the
@@ -249,8 +213,8 @@ impl ViState {
             return Ok(None);
         };
         let len = self.elbo.len();
-        let saved = self.snapshot();
-        change(&mut self.resp, self.t);
+        let saved = self.q.clone();
+        change(&mut self.q.resp, self.t);
         self.first_moments();
         let mut result = self.step_after(kind);
         if let Ok(st) = &result
@@ -270,7 +234,7 @@ impl ViState {
             // A move that lowers the ELBO, or breaks the numerics, is rejected.
             _ => {
                 self.elbo.truncate(len);
-                self.restore(saved);
+                self.q = saved;
                 Ok(None)
             }
         }
@@ -284,12 +248,12 @@ impl ViState {
     /// Forgets that the stopping rule held: after accepted moves the fit has
     /// not converged until a plain iteration says so again.
     pub(super) fn clear_converged(&mut self) {
-        self.converged = false;
+        self.q.converged = false;
     }
 
     /// The responsibilities, moved out of the state at the end of a fit.
     pub(super) fn take_responsibilities(&mut self) -> Vec<f64> {
-        std::mem::take(&mut self.resp)
+        std::mem::take(&mut self.q.resp)
     }
 
     /// The number of points n.
@@ -314,37 +278,37 @@ impl ViState {
     }
     /// Whether the stopping rule held after the last iteration.
     pub fn converged(&self) -> bool {
-        self.converged
+        self.q.converged
     }
     /// The responsibilities r_ik, n x T row-major.
     pub fn responsibilities(&self) -> &[f64] {
-        &self.resp
+        &self.q.resp
     }
     /// N_k = sum_i w_i r_ik for k = 0..T.
     pub fn component_weights(&self) -> &[f64] {
-        &self.nk
+        &self.q.nk
     }
     /// q(theta_k) = NIW(mu_k', kappa_k, Psi_k, nu_k), as of the last iteration
     /// (the prior before the first).
     pub fn posteriors(&self) -> &[NiwPosterior] {
-        &self.posteriors
+        &self.q.posteriors
     }
     /// The parameters (gamma_k1, gamma_k2) of q(v_k) for k < T - 1.
     pub fn sticks(&self) -> (&[f64], &[f64]) {
-        (&self.gamma1, &self.gamma2)
+        (&self.q.gamma1, &self.q.gamma2)
     }
     /// E\[alpha\] under q(alpha) (alpha itself when fixed).
     pub fn expected_alpha(&self) -> f64 {
         match self.params.concentration {
             Concentration::Fixed(a) => a,
-            Concentration::GammaPrior { .. } => self.alpha_shape / self.alpha_rate,
+            Concentration::GammaPrior { .. } => self.q.alpha_shape / self.q.alpha_rate,
         }
     }
     /// q(alpha) = Gamma(shape, rate), or `None` when alpha is fixed.
     pub fn alpha_posterior(&self) -> Option<(f64, f64)> {
         match self.params.concentration {
             Concentration::Fixed(_) => None,
-            Concentration::GammaPrior { .. } => Some((self.alpha_shape, self.alpha_rate)),
+            Concentration::GammaPrior { .. } => Some((self.q.alpha_shape, self.q.alpha_rate)),
         }
     }
 
@@ -354,7 +318,7 @@ impl ViState {
         let mut rest = 1.0;
         for k in 0..self.t {
             if k + 1 < self.t {
-                let (a, b) = (self.gamma1[k], self.gamma2[k]);
+                let (a, b) = (self.q.gamma1[k], self.q.gamma2[k]);
                 out.push(rest * a / (a + b));
                 rest *= b / (a + b);
             } else {
@@ -369,10 +333,10 @@ impl ViState {
     pub fn active_components(&self) -> Vec<usize> {
         let thr = self.params.prune_fraction * self.total_weight;
         let ew = self.expected_weights();
-        let mut keep: Vec<usize> = (0..self.t).filter(|&k| self.nk[k] > thr).collect();
+        let mut keep: Vec<usize> = (0..self.t).filter(|&k| self.q.nk[k] > thr).collect();
         if keep.is_empty() {
             let best = (0..self.t)
-                .max_by(|&a, &b| self.nk[a].total_cmp(&self.nk[b]).then(b.cmp(&a)))
+                .max_by(|&a, &b| self.q.nk[a].total_cmp(&self.q.nk[b]).then(b.cmp(&a)))
                 .unwrap_or(0);
             keep.push(best);
         }
@@ -389,11 +353,11 @@ impl ViState {
         let weights = keep.iter().map(|&k| ew[k]).collect();
         let means = keep
             .iter()
-            .map(|&k| self.posteriors[k].mu_n.clone())
+            .map(|&k| self.q.posteriors[k].mu_n.clone())
             .collect();
         let covs = keep
             .iter()
-            .map(|&k| self.posteriors[k].expected_covariance())
+            .map(|&k| self.q.posteriors[k].expected_covariance())
             .collect();
         Mixture::new(weights, means, covs)
     }
@@ -407,7 +371,7 @@ impl ViState {
         let t = self.t;
         Ok((0..self.n)
             .map(|i| {
-                let r = &self.resp[i * t..(i + 1) * t];
+                let r = &self.q.resp[i * t..(i + 1) * t];
                 let mut best = (0, f64::NEG_INFINITY);
                 for (j, &k) in keep.iter().enumerate() {
                     if r[k] > best.1 {

@@ -27,6 +27,7 @@ impl ViState {
     pub(super) fn first_moments(&mut self) {
         let (d, t) = (self.d, self.t);
         let sums: Vec<(Vec<f64>, Vec<f64>)> = self
+            .q
             .resp
             .par_chunks(CHUNK * t)
             .zip(self.data.par_chunks(CHUNK * d))
@@ -46,11 +47,11 @@ impl ViState {
                 (nk, sx)
             })
             .collect();
-        self.nk.iter_mut().for_each(|v| *v = 0.0);
-        self.sx.iter_mut().for_each(|v| *v = 0.0);
+        self.q.nk.iter_mut().for_each(|v| *v = 0.0);
+        self.q.sx.iter_mut().for_each(|v| *v = 0.0);
         for (nk, sx) in &sums {
-            add_into(&mut self.nk, nk);
-            add_into(&mut self.sx, sx);
+            add_into(&mut self.q.nk, nk);
+            add_into(&mut self.q.sx, sx);
         }
     }
 
@@ -62,8 +63,8 @@ impl ViState {
         let xbar: Vec<f64> = (0..t * d)
             .map(|kj| {
                 let k = kj / d;
-                if self.nk[k] > 0.0 {
-                    self.sx[kj] / self.nk[k]
+                if self.q.nk[k] > 0.0 {
+                    self.q.sx[kj] / self.q.nk[k]
                 } else {
                     0.0
                 }
@@ -71,6 +72,7 @@ impl ViState {
             .collect();
         let tri = d * (d + 1) / 2;
         let partial: Vec<Vec<f64>> = self
+            .q
             .resp
             .par_chunks(CHUNK * t)
             .zip(self.data.par_chunks(CHUNK * d))
@@ -112,12 +114,12 @@ impl ViState {
         let (kappa_0, nu_0, mu_0, psi_0) =
             (prior.kappa_0(), prior.nu_0(), prior.mu_0(), prior.psi_0());
         for k in 0..t {
-            let w = self.nk[k];
+            let w = self.q.nk[k];
             let kappa_n = kappa_0 + w;
             let nu_n = nu_0 + w;
             let xb = &xbar[k * d..(k + 1) * d];
             let mu_n: Vec<f64> = (0..d)
-                .map(|j| (kappa_0 * mu_0[j] + self.sx[k * d + j]) / kappa_n)
+                .map(|j| (kappa_0 * mu_0[j] + self.q.sx[k * d + j]) / kappa_n)
                 .collect();
             let c = if w > 0.0 { kappa_0 * w / kappa_n } else { 0.0 };
             let mut psi_n = psi_0.to_vec();
@@ -133,7 +135,7 @@ impl ViState {
                     p += 1;
                 }
             }
-            self.posteriors[k] = NiwPosterior {
+            self.q.posteriors[k] = NiwPosterior {
                 d,
                 mu_n,
                 kappa_n,
@@ -146,15 +148,15 @@ impl ViState {
         let e_alpha = self.expected_alpha();
         let mut tail = 0.0;
         for k in (0..t.saturating_sub(1)).rev() {
-            tail += self.nk[k + 1];
-            self.gamma1[k] = 1.0 + self.nk[k];
-            self.gamma2[k] = e_alpha + tail;
+            tail += self.q.nk[k + 1];
+            self.q.gamma1[k] = 1.0 + self.q.nk[k];
+            self.q.gamma2[k] = e_alpha + tail;
         }
         let e_ln_1mv: Vec<f64> = (0..t - 1)
-            .map(|k| digamma(self.gamma2[k]) - digamma(self.gamma1[k] + self.gamma2[k]))
+            .map(|k| digamma(self.q.gamma2[k]) - digamma(self.q.gamma1[k] + self.q.gamma2[k]))
             .collect();
         let e_ln_v: Vec<f64> = (0..t - 1)
-            .map(|k| digamma(self.gamma1[k]) - digamma(self.gamma1[k] + self.gamma2[k]))
+            .map(|k| digamma(self.q.gamma1[k]) - digamma(self.q.gamma1[k] + self.q.gamma2[k]))
             .collect();
         let mut alpha_term = 0.0;
         let (e_alpha, e_ln_alpha) = match self.params.concentration {
@@ -162,8 +164,8 @@ impl ViState {
             Concentration::GammaPrior { shape, rate, .. } => {
                 let s1 = shape + (t - 1) as f64;
                 let s2 = rate - e_ln_1mv.iter().sum::<f64>();
-                self.alpha_shape = s1;
-                self.alpha_rate = s2;
+                self.q.alpha_shape = s1;
+                self.q.alpha_rate = s2;
                 alpha_term = -kl_gamma(s1, s2, shape, rate);
                 (s1 / s2, digamma(s1) - s2.ln())
             }
@@ -172,7 +174,7 @@ impl ViState {
         // Stick terms: E ln p(v_k | alpha) - E ln q(v_k).
         let mut stick_term = 0.0;
         for k in 0..t - 1 {
-            let (g1, g2) = (self.gamma1[k], self.gamma2[k]);
+            let (g1, g2) = (self.q.gamma1[k], self.q.gamma2[k]);
             let ln_beta = ln_gamma(g1) + ln_gamma(g2) - ln_gamma(g1 + g2);
             stick_term += e_ln_alpha + (e_alpha - 1.0) * e_ln_1mv[k] + ln_beta
                 - (g1 - 1.0) * e_ln_v[k]
@@ -190,7 +192,7 @@ impl ViState {
         let c0 = prior.chol_psi_0().as_slice();
         let ln_mv_gamma_0 = ln_mv_gamma(d, nu_0 / 2.0);
         for k in 0..t {
-            let post = &self.posteriors[k];
+            let post = &self.q.posteriors[k];
             let chol = Cholesky::new(&post.psi_n, d).map_err(|e| {
                 Error::numerical(format!(
                     "the scale matrix Psi of component {k} is not positive definite ({e})"
@@ -240,8 +242,8 @@ impl ViState {
                 half_nu: 0.5 * nu,
             });
         }
-        self.terms = terms;
-        self.global_terms = stick_term + alpha_term - kl_sum;
+        self.q.terms = terms;
+        self.q.global_terms = stick_term + alpha_term - kl_sum;
         Ok(())
     }
 
@@ -260,17 +262,18 @@ impl ViState {
         let stride = d + tri + 2;
         let mut table = vec![0.0; t * stride];
         for (k, row) in table.chunks_mut(stride).enumerate() {
-            row[..d].copy_from_slice(&self.posteriors[k].mu_n);
+            row[..d].copy_from_slice(&self.q.posteriors[k].mu_n);
             crate::linalg::invert_lower_packed(
-                self.terms[k].chol.as_slice(),
+                self.q.terms[k].chol.as_slice(),
                 d,
                 &mut row[d..d + tri],
             );
-            row[d + tri] = self.terms[k].constant;
-            row[d + tri + 1] = self.terms[k].half_nu;
+            row[d + tri] = self.q.terms[k].constant;
+            row[d + tri + 1] = self.q.terms[k].half_nu;
         }
         let table = &table;
         let sums: Vec<ChunkSums> = self
+            .q
             .resp
             .par_chunks_mut(CHUNK * t)
             .zip(self.data.par_chunks(CHUNK * d))
@@ -310,13 +313,13 @@ impl ViState {
                 out
             })
             .collect();
-        self.nk.iter_mut().for_each(|v| *v = 0.0);
-        self.sx.iter_mut().for_each(|v| *v = 0.0);
+        self.q.nk.iter_mut().for_each(|v| *v = 0.0);
+        self.q.sx.iter_mut().for_each(|v| *v = 0.0);
         let mut lse = 0.0;
         for s in &sums {
             lse += s.lse;
-            add_into(&mut self.nk, &s.nk);
-            add_into(&mut self.sx, &s.sx);
+            add_into(&mut self.q.nk, &s.nk);
+            add_into(&mut self.q.sx, &s.sx);
         }
         lse
     }
