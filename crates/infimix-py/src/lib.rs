@@ -15,7 +15,7 @@ use infimix::Error;
 use infimix::dpmm::concentration::Concentration;
 use infimix::dpmm::gibbs::{Estimate, GibbsParams, Init, Variant, fit_gibbs};
 use infimix::dpmm::mixture::Mixture;
-use infimix::dpmm::split_merge::SplitMergeParams;
+use infimix::dpmm::gibbs::SplitMergeParams;
 use infimix::dpmm::vi::{ViParams, fit_vi};
 use infimix::niw::NiwPrior;
 use infimix::problems::Bounds;

@@ -7,8 +7,8 @@
 //! p(z | x) ∝ alpha^K prod_k Gamma(W_k) m(X_k).
 
 use infimix::dpmm::concentration::Concentration;
+use infimix::dpmm::gibbs::SplitMergeParams;
 use infimix::dpmm::gibbs::{GibbsParams, GibbsSampler, Init, Variant};
-use infimix::dpmm::split_merge::SplitMergeParams;
 use infimix::niw::{NiwPrior, WeightedStats};
 use infimix::special::ln_gamma;
 use rand::SeedableRng;

@@ -6,5 +6,4 @@ pub(crate) mod categorical;
 pub mod concentration;
 pub mod gibbs;
 pub mod mixture;
-pub mod split_merge;
 pub mod vi;

@@ -48,8 +48,8 @@
 //! duplicates, keeping those within `report_tolerance` of the best reward.
 
 use crate::dpmm::concentration::Concentration;
+use crate::dpmm::gibbs::SplitMergeParams;
 use crate::dpmm::gibbs::{Estimate, GibbsParams, GibbsSampler, Init, run_chain};
-use crate::dpmm::split_merge::SplitMergeParams;
 use crate::error::{Error, Result, check_finite};
 use crate::linalg::{Cholesky, euclidean as dist, forward_solve_sq_norm};
 use crate::niw::NiwPrior;

@@ -20,9 +20,9 @@
 //! The run stops after `iterations` iterations (100 in the thesis).
 
 use crate::dpmm::concentration::Concentration;
+use crate::dpmm::gibbs::SplitMergeParams;
 use crate::dpmm::gibbs::{GibbsParams, GibbsSampler, Init, Variant, Weighting};
 use crate::dpmm::mixture::Mixture;
-use crate::dpmm::split_merge::SplitMergeParams;
 use crate::error::{Error, Result, check_finite};
 use crate::niw::NiwPrior;
 use crate::problems::Bounds;

@@ -1,165 +1,20 @@
-//! Gibbs sampling for the Dirichlet-process mixture of Gaussians with a
-//! Normal-inverse-Wishart base measure G_0, with real sample weights.
-//!
-//! **Collapsed** (the default; Neal 2000, algorithm 3; thesis Algorithm 1 with
-//! theta integrated out): for each point i in turn, remove it from its cluster and
-//! draw its label from
-//!
-//! ```text
-//! p(z_i = k | z_-i, x) ∝ [Gamma(W_k,-i + w_i) / Gamma(W_k,-i)] m(X_k,-i + x_i) / m(X_k,-i)
-//! p(z_i = new | z_-i, x) ∝ alpha Gamma(w_i) m(x_i)
-//! ```
-//!
-//! where W_k,-i is the total weight of cluster k without i and m(.) the NIW
-//! marginal likelihood of weighted points ([`crate::niw`]).
-//!
-//! **The weighted model.** With unit weights the bracket is n_k,-i and the new-table
-//! term alpha: the Chinese restaurant process (thesis eq. 3.12). For real weights
-//! the sampler targets the joint
-//!
-//! ```text
-//! p(z | x, alpha) ∝ alpha^K prod_k Gamma(W_k) m(X_k),
-//! ```
-//!
-//! whose conditionals are the two lines above. For an integer weight w_i = m this is
-//! exactly the DP mixture of m copies of x_i constrained to share a table: m copies
-//! join table k with probability W_k (W_k + 1) ... (W_k + m - 1) = Gamma(W_k + m) /
-//! Gamma(W_k) and open a table with alpha (m - 1)!. (The tempting rule "W_k for a table,
-//! alpha for a new one" is the stationary law of no joint distribution once weights
-//! differ, so it cannot be checked against exact enumeration; this one can.)
-//! Points of weight 0 carry no information and take no part in the sampling; they
-//! are labelled afterwards by the fitted mixture.
-//!
-//! **Uncollapsed** (the thesis's Algorithm 1 as written, for reproduction): the
-//! component parameters theta_k = (mu_k, Sigma_k) are kept and the likelihood term
-//! of an existing cluster is N(x_i | theta_k)^{w_i}; after each label sweep every
-//! theta_k is drawn from its NIW posterior (step 3). With
-//! [`Weighting::StatisticsOnly`] the weights enter only that posterior (the thesis's
-//! section 4.1.2: "we apply them to the parameters of the inverse scale matrix right
-//! before the update step (3.a)"), while labels use plain counts.
-//!
-//! Split-merge moves ([`super::split_merge`]) and the concentration update
-//! ([`super::concentration`]) run after each label sweep.
+//! The Gibbs sampler's state machine, [`GibbsSampler`]: data, weights, labels and
+//! the per-cluster caches, the collapsed and uncollapsed label draws, and the
+//! sweep. The split-merge moves are its child module `split_merge`.
 
-use super::categorical::{LazyCategorical, Term, sample_log_categorical};
-use super::concentration::Concentration;
-use super::mixture::Mixture;
-use super::split_merge::{self, SplitMergeParams, SplitMergeStats};
+mod split_merge;
+
+pub use split_merge::SplitMergeStats;
+
+use super::params::{GibbsParams, Init, Variant, Weighting};
 use crate::dist::mvnormal::MvNormal;
+use crate::dpmm::categorical::{LazyCategorical, Term, sample_log_categorical};
+use crate::dpmm::mixture::Mixture;
 use crate::error::{Error, Result};
 use crate::niw::{ClusterCache, NiwPrior, check_data};
 use crate::special::ln_gamma;
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
-
-/// Which Gibbs sampler to run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Variant {
-    /// theta integrated out (Neal 2000, algorithm 3).
-    #[default]
-    Collapsed,
-    /// theta_k sampled each sweep (thesis Algorithm 1, step 3).
-    Uncollapsed,
-}
-
-/// How sample weights enter the sampler.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Weighting {
-    /// Everywhere the model counts points: the Chinese-restaurant terms, the
-    /// likelihood of the labels and the component posteriors (the weighted model of
-    /// the module docs).
-    #[default]
-    Full,
-    /// Only in the component posteriors of the uncollapsed sampler, as the thesis
-    /// describes (section 4.1.2); labels use plain counts. Reproduction only.
-    StatisticsOnly,
-}
-
-/// How the labels start.
-#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Init {
-    /// Each point in turn is seated by the collapsed conditional given the points
-    /// before it (one sequential pass of the Chinese restaurant process).
-    #[default]
-    Sequential,
-    /// All points in one cluster.
-    OneCluster,
-    /// A given partition (warm start): one label per point, any non-negative
-    /// integers; points with equal labels start together.
-    Labels(Vec<usize>),
-    /// Burn in on a random subsample first: `points` of the points drawn
-    /// uniformly without replacement are seated sequentially and swept `sweeps`
-    /// times (with the same settings, split-merge included); they keep the
-    /// partition reached, and the other points are then seated in turn by the
-    /// collapsed conditional given the points seated before them, as in
-    /// [`Init::Sequential`]. With `points` at least the number of points of
-    /// positive weight this is [`Init::Sequential`].
-    ///
-    /// Why: a sequential pass over many points can seat two well-separated true
-    /// clusters at one table while the tables are young and the prior is broad;
-    /// single-point moves then empty that table into *several* other tables,
-    /// which can leave one Gaussian cut into large, heavily overlapping pieces.
-    /// Split-merge cannot merge those: the merge's acceptance ratio contains the
-    /// probability q that a restricted scan reproduces the current labelling of
-    /// the pieces, about exp(-(entropy of that labelling)), thousands of nats for
-    /// pieces of thousands of points (measured in docs/performance.md). On a
-    /// subsample of a few thousand points the moves mix in a few sweeps, and the
-    /// remaining points are seated against clusters that are already clean.
-    /// Only the starting state changes; the chain's target does not.
-    Subsample {
-        /// Points in the subsample (at least 2).
-        points: usize,
-        /// Sweeps on the subsample.
-        sweeps: usize,
-    },
-}
-
-/// Settings of the Gibbs sampler.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct GibbsParams {
-    /// The concentration alpha: fixed, or Gamma prior with Escobar-West updates.
-    pub concentration: Concentration,
-    /// Split-merge moves (Jain and Neal 2004).
-    pub split_merge: SplitMergeParams,
-    /// Collapsed or uncollapsed.
-    pub variant: Variant,
-    /// Where the weights enter.
-    pub weighting: Weighting,
-}
-
-impl Default for GibbsParams {
-    fn default() -> Self {
-        GibbsParams {
-            concentration: Concentration::default(),
-            split_merge: SplitMergeParams::default(),
-            variant: Variant::Collapsed,
-            weighting: Weighting::Full,
-        }
-    }
-}
-
-impl GibbsParams {
-    /// Checks the settings.
-    pub fn validate(&self) -> Result<()> {
-        self.concentration.validate()?;
-        self.split_merge.validate()?;
-        if self.weighting == Weighting::StatisticsOnly && self.variant == Variant::Collapsed {
-            return Err(Error::param(
-                "weighting = statistics_only is the thesis's uncollapsed sampler; use variant = uncollapsed or weighting = full",
-            ));
-        }
-        if self.weighting == Weighting::StatisticsOnly && self.split_merge.enabled {
-            return Err(Error::param(
-                "split-merge moves need weighting = full (the thesis's statistics-only weighting targets no joint distribution)",
-            ));
-        }
-        Ok(())
-    }
-}
 
 /// What one sweep did.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -180,23 +35,23 @@ pub struct SweepStats {
 /// A state machine: each [`sweep`](Self::sweep) is one `&mut self` step.
 #[derive(Debug, Clone)]
 pub struct GibbsSampler {
-    pub(crate) prior: NiwPrior,
-    pub(crate) params: GibbsParams,
-    pub(crate) d: usize,
-    pub(crate) n: usize,
-    pub(crate) data: Vec<f64>,
-    pub(crate) weights: Vec<f64>,
+    prior: NiwPrior,
+    params: GibbsParams,
+    d: usize,
+    n: usize,
+    data: Vec<f64>,
+    weights: Vec<f64>,
     /// Points that take part in sampling (weight > 0).
-    pub(crate) active_points: Vec<usize>,
+    active_points: Vec<usize>,
     /// Cluster slot of each point; `NONE` for zero-weight points.
-    pub(crate) labels: Vec<usize>,
-    pub(crate) slots: Vec<ClusterCache>,
+    labels: Vec<usize>,
+    slots: Vec<ClusterCache>,
     /// Slots in use, in a deterministic order.
-    pub(crate) occupied: Vec<usize>,
+    occupied: Vec<usize>,
     free: Vec<usize>,
     /// Per point: ln Gamma(w_i) + ln m(x_i), the new-table term without ln alpha.
     new_table: Vec<f64>,
-    pub(crate) alpha: f64,
+    alpha: f64,
     /// Component parameters theta_k of the uncollapsed sampler, per slot.
     theta: Vec<Option<MvNormal>>,
     sweeps_done: usize,
@@ -207,15 +62,15 @@ pub struct GibbsSampler {
     /// reference the lazy draw must match bit for bit).
     #[cfg(test)]
     plain_draws: bool,
-    pub(crate) diff: Vec<f64>,
-    pub(crate) work: Vec<f64>,
+    diff: Vec<f64>,
+    work: Vec<f64>,
     /// Scratch of length d^2 (split-merge's union posterior).
-    pub(crate) psi_work: Vec<f64>,
+    psi_work: Vec<f64>,
     /// Split-merge scratch, kept between proposals (allocated on first use).
-    pub(crate) restricted: Option<Box<split_merge::Restricted>>,
+    restricted: Option<Box<split_merge::Restricted>>,
 }
 
-pub(crate) const NONE: usize = usize::MAX;
+const NONE: usize = usize::MAX;
 
 /// Sweeps of the collapsed sampler between rebuilds of the cluster caches from
 /// their points.
@@ -419,17 +274,17 @@ impl GibbsSampler {
         &self.weights
     }
 
-    pub(crate) fn point(&self, i: usize) -> &[f64] {
+    fn point(&self, i: usize) -> &[f64] {
         &self.data[i * self.d..(i + 1) * self.d]
     }
 
     /// The weight of point i as the labels see it.
     #[inline]
-    pub(crate) fn label_weight(&self, i: usize) -> f64 {
+    fn label_weight(&self, i: usize) -> f64 {
         eff_weight(self.params.weighting, self.weights[i])
     }
 
-    pub(crate) fn open_slot(&mut self) -> usize {
+    fn open_slot(&mut self) -> usize {
         let k = match self.free.pop() {
             Some(k) => k,
             None => {
@@ -442,7 +297,7 @@ impl GibbsSampler {
         k
     }
 
-    pub(crate) fn close_slot(&mut self, k: usize) {
+    fn close_slot(&mut self, k: usize) {
         if let Some(pos) = self.occupied.iter().position(|&s| s == k) {
             self.occupied.remove(pos);
         }
@@ -452,7 +307,7 @@ impl GibbsSampler {
     }
 
     /// Adds point i to slot k (weighted statistics always use the true weight).
-    pub(crate) fn add_point(&mut self, i: usize, k: usize) {
+    fn add_point(&mut self, i: usize, k: usize) {
         let d = self.d;
         let (x, w) = (&self.data[i * d..(i + 1) * d], self.weights[i]);
         self.slots[k].add(x, w, &mut self.diff, &mut self.work);
@@ -460,7 +315,7 @@ impl GibbsSampler {
     }
 
     /// Removes point i from its slot, closing the slot if it empties.
-    pub(crate) fn remove_point(&mut self, i: usize) {
+    fn remove_point(&mut self, i: usize) {
         let d = self.d;
         let k = self.labels[i];
         let (x, w) = (&self.data[i * d..(i + 1) * d], self.weights[i]);
@@ -474,7 +329,7 @@ impl GibbsSampler {
     /// ln of the weighted Chinese-restaurant term of joining slot k:
     /// ln Gamma(W_k + w) - ln Gamma(W_k) (ln W_k for w = 1).
     #[inline]
-    pub(crate) fn ln_crp_join(&self, k: usize, w: f64) -> f64 {
+    fn ln_crp_join(&self, k: usize, w: f64) -> f64 {
         let c = &self.slots[k];
         match self.params.weighting {
             Weighting::StatisticsOnly => (c.count as f64).ln(),
@@ -857,113 +712,6 @@ fn eff_weight(weighting: Weighting, w: f64) -> f64 {
         Weighting::Full => w,
         Weighting::StatisticsOnly => 1.0,
     }
-}
-
-/// The result of [`fit_gibbs`].
-#[derive(Debug, Clone)]
-pub struct GibbsFit {
-    /// The fitted mixture of the chosen state.
-    pub mixture: Mixture,
-    /// Labels 0..K-1 of the chosen state, one per point.
-    pub labels: Vec<usize>,
-    /// alpha of the chosen state.
-    pub alpha: f64,
-    /// Per-sweep statistics.
-    pub trace: Vec<SweepStats>,
-    /// The sweep whose state was chosen.
-    pub chosen_sweep: usize,
-}
-
-/// Which state of the chain [`fit_gibbs`] returns.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Estimate {
-    /// The visited state of highest joint density (a MAP estimate of the partition).
-    #[default]
-    MaxJoint,
-    /// The last state.
-    Last,
-}
-
-/// Runs `sweeps` sweeps and returns the chosen state as a fitted mixture.
-#[allow(clippy::too_many_arguments)] // the sampler's inputs, each one documented; no builder needed
-pub fn fit_gibbs<R: Rng + ?Sized>(
-    prior: NiwPrior,
-    data: &[f64],
-    weights: Option<&[f64]>,
-    params: GibbsParams,
-    init: &Init,
-    sweeps: usize,
-    estimate: Estimate,
-    rng: &mut R,
-) -> Result<GibbsFit> {
-    if sweeps == 0 {
-        return Err(Error::param("the number of sweeps must be at least 1"));
-    }
-    let mut s = GibbsSampler::new(prior, data, weights, params, init, rng)?;
-    let keep = |s: &GibbsSampler| Ok((s.labels(), s.mixture()?, s.alpha()));
-    let run = run_chain(&mut s, sweeps, estimate, rng, keep, |_, _| {})?;
-    let (labels, mixture, alpha) = run.kept;
-    Ok(GibbsFit {
-        mixture,
-        labels,
-        alpha,
-        trace: run.trace,
-        chosen_sweep: run.chosen_sweep,
-    })
-}
-
-/// What [`run_chain`] kept of the chosen state.
-#[derive(Debug, Clone)]
-pub struct ChainRun<T> {
-    /// `keep` of the chosen state.
-    pub kept: T,
-    /// The log joint density of the chosen state.
-    pub log_joint: f64,
-    /// Per-sweep statistics.
-    pub trace: Vec<SweepStats>,
-    /// The sweep whose state was chosen.
-    pub chosen_sweep: usize,
-}
-
-/// Runs `sweeps` sweeps of `s`, calling `on_sweep` after each (for progress
-/// bars and traces), and returns `keep` of the state `estimate` chooses, called
-/// only when a sweep's state becomes the chosen one (for [`Estimate::Last`],
-/// once, after the last sweep): a caller that needs only the labels does not pay
-/// for a mixture per improvement.
-pub fn run_chain<R: Rng + ?Sized, T>(
-    s: &mut GibbsSampler,
-    sweeps: usize,
-    estimate: Estimate,
-    rng: &mut R,
-    mut keep: impl FnMut(&GibbsSampler) -> Result<T>,
-    mut on_sweep: impl FnMut(&GibbsSampler, &SweepStats),
-) -> Result<ChainRun<T>> {
-    if sweeps == 0 {
-        return Err(Error::param("the number of sweeps must be at least 1"));
-    }
-    let mut trace = Vec::with_capacity(sweeps);
-    let mut best: Option<(f64, T, usize)> = None;
-    for t in 0..sweeps {
-        let st = s.sweep(rng)?;
-        on_sweep(s, &st);
-        let better = match (&best, estimate) {
-            (_, Estimate::Last) => t + 1 == sweeps,
-            (None, Estimate::MaxJoint) => true,
-            (Some(b), Estimate::MaxJoint) => st.log_joint > b.0,
-        };
-        if better {
-            best = Some((st.log_joint, keep(s)?, st.sweep));
-        }
-        trace.push(st);
-    }
-    let (log_joint, kept, chosen_sweep) = best.ok_or_else(|| Error::numerical("no sweep ran"))?;
-    Ok(ChainRun {
-        kept,
-        log_joint,
-        trace,
-        chosen_sweep,
-    })
 }
 
 #[cfg(test)]

@@ -1,22 +1,6 @@
-//! Split-merge moves for the conjugate DP mixture (Jain and Neal 2004, the
-//! "restricted Gibbs sampling split-merge procedure", section 3).
-//!
-//! One proposal: pick two distinct points i and j uniformly. Let S be the other
-//! points of their clusters. The launch state puts i in cluster A, j in cluster B
-//! and each point of S with the nearer of x_i and x_j (Jain and Neal draw this
-//! split at random; any rule that depends only on i, j and S keeps the moves
-//! reversible, see `launch`), then runs `intermediate_scans` restricted Gibbs
-//! scans (each point of S reseated between A and B only, by the collapsed
-//! conditional).
-//!
-//! - If i and j share a cluster, propose the split produced by one more restricted
-//!   scan from the launch state, with proposal probability q(split) = the product of
-//!   that scan's choices, and accept with
-//!   min(1, [alpha Gamma(W_A) Gamma(W_B) / Gamma(W_A + W_B)] [m(A) m(B) / m(A u B)] / q(split)).
-//! - Otherwise propose merging the two clusters, and accept with
-//!   min(1, [Gamma(W_A + W_B) / (alpha Gamma(W_A) Gamma(W_B))] [m(A u B) / (m(A) m(B))] q(original split)),
-//!   where q(original split) is the probability that the restricted scan from the
-//!   launch state would have produced the current two clusters.
+//! The split-merge moves of the sampler (the maths and the acceptance ratios are
+//! in the docs of [`crate::dpmm::gibbs`]): one proposal picks two points, builds
+//! the launch state and runs the restricted Gibbs scans.
 //!
 //! **Cost.** A merge proposal draws u first and is rejected before any scan when
 //! ln u is above the ratio without q (q <= 1, so the full ratio cannot be larger):
@@ -25,60 +9,12 @@
 //! Restricted scans use the leave-one-out gain ([`ClusterCache::log_marginal_loss`])
 //! so that members that stay cost no factor updates, and only the final scan
 //! computes ln q.
-//!
-//! The weighted Chinese-restaurant terms are those of the joint in
-//! [`super::gibbs`]: ln p(z) = K ln alpha + sum_k ln Gamma(W_k) + const.
-//! Well-separated clusters split or merge in one move instead of through a long
-//! chain of unlikely single-point moves.
 
-use super::gibbs::GibbsSampler;
-use crate::error::{Error, Result};
-use crate::niw::{ClusterCache, WeightedStats};
+use super::GibbsSampler;
+use crate::niw::{ClusterCache, NiwPrior, WeightedStats};
 use crate::special::ln_gamma;
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
-
-/// Settings of the split-merge moves.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct SplitMergeParams {
-    /// Whether to make split-merge proposals.
-    pub enabled: bool,
-    /// Proposals after each Gibbs sweep.
-    pub proposals_per_sweep: usize,
-    /// Restricted Gibbs scans that build the launch state (Jain and Neal's t).
-    pub intermediate_scans: usize,
-}
-
-impl Default for SplitMergeParams {
-    fn default() -> Self {
-        SplitMergeParams {
-            enabled: true,
-            proposals_per_sweep: 5,
-            intermediate_scans: 3,
-        }
-    }
-}
-
-impl SplitMergeParams {
-    /// No split-merge moves.
-    pub fn disabled() -> Self {
-        SplitMergeParams {
-            enabled: false,
-            ..Self::default()
-        }
-    }
-
-    /// Checks the settings.
-    pub fn validate(&self) -> Result<()> {
-        if self.enabled && self.proposals_per_sweep == 0 {
-            return Err(Error::param(
-                "split-merge is enabled with 0 proposals per sweep; give at least 1 or disable it",
-            ));
-        }
-        Ok(())
-    }
-}
 
 /// Counts of one sweep's split-merge proposals.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -94,7 +30,7 @@ pub struct SplitMergeStats {
 }
 
 /// Makes the configured number of proposals.
-pub(crate) fn propose_moves<R: Rng + ?Sized>(s: &mut GibbsSampler, rng: &mut R) -> SplitMergeStats {
+pub(super) fn propose_moves<R: Rng + ?Sized>(s: &mut GibbsSampler, rng: &mut R) -> SplitMergeStats {
     let mut stats = SplitMergeStats::default();
     for _ in 0..s.params.split_merge.proposals_per_sweep {
         propose_one(s, rng, &mut stats);
@@ -106,7 +42,7 @@ pub(crate) fn propose_moves<R: Rng + ?Sized>(s: &mut GibbsSampler, rng: &mut R) 
 /// statistics. Kept by the sampler between proposals, so that a sweep allocates
 /// nothing once the buffers have grown.
 #[derive(Debug, Clone)]
-pub(crate) struct Restricted {
+pub(super) struct Restricted {
     a: ClusterCache,
     b: ClusterCache,
     members: Vec<usize>,
@@ -117,7 +53,7 @@ pub(crate) struct Restricted {
 }
 
 impl Restricted {
-    pub(crate) fn new(prior: &crate::niw::NiwPrior) -> Self {
+    pub(super) fn new(prior: &NiwPrior) -> Self {
         Restricted {
             a: ClusterCache::empty(prior),
             b: ClusterCache::empty(prior),

@@ -1,0 +1,118 @@
+//! Running the sampler as a chain: [`run_chain`] sweeps and keeps what the caller
+//! needs of the state [`Estimate`] chooses; [`fit_gibbs`] is that chain from a
+//! fresh sampler, returning a fitted mixture.
+
+use super::params::{GibbsParams, Init};
+use super::sampler::{GibbsSampler, SweepStats};
+use crate::dpmm::mixture::Mixture;
+use crate::error::{Error, Result};
+use crate::niw::NiwPrior;
+use rand::Rng;
+use serde::{Deserialize, Serialize};
+
+/// The result of [`fit_gibbs`].
+#[derive(Debug, Clone)]
+pub struct GibbsFit {
+    /// The fitted mixture of the chosen state.
+    pub mixture: Mixture,
+    /// Labels 0..K-1 of the chosen state, one per point.
+    pub labels: Vec<usize>,
+    /// alpha of the chosen state.
+    pub alpha: f64,
+    /// Per-sweep statistics.
+    pub trace: Vec<SweepStats>,
+    /// The sweep whose state was chosen.
+    pub chosen_sweep: usize,
+}
+
+/// Which state of the chain [`fit_gibbs`] returns.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Estimate {
+    /// The visited state of highest joint density (a MAP estimate of the partition).
+    #[default]
+    MaxJoint,
+    /// The last state.
+    Last,
+}
+
+/// Runs `sweeps` sweeps and returns the chosen state as a fitted mixture.
+#[allow(clippy::too_many_arguments)] // the sampler's inputs, each one documented; no builder needed
+pub fn fit_gibbs<R: Rng + ?Sized>(
+    prior: NiwPrior,
+    data: &[f64],
+    weights: Option<&[f64]>,
+    params: GibbsParams,
+    init: &Init,
+    sweeps: usize,
+    estimate: Estimate,
+    rng: &mut R,
+) -> Result<GibbsFit> {
+    if sweeps == 0 {
+        return Err(Error::param("the number of sweeps must be at least 1"));
+    }
+    let mut s = GibbsSampler::new(prior, data, weights, params, init, rng)?;
+    let keep = |s: &GibbsSampler| Ok((s.labels(), s.mixture()?, s.alpha()));
+    let run = run_chain(&mut s, sweeps, estimate, rng, keep, |_, _| {})?;
+    let (labels, mixture, alpha) = run.kept;
+    Ok(GibbsFit {
+        mixture,
+        labels,
+        alpha,
+        trace: run.trace,
+        chosen_sweep: run.chosen_sweep,
+    })
+}
+
+/// What [`run_chain`] kept of the chosen state.
+#[derive(Debug, Clone)]
+pub struct ChainRun<T> {
+    /// `keep` of the chosen state.
+    pub kept: T,
+    /// The log joint density of the chosen state.
+    pub log_joint: f64,
+    /// Per-sweep statistics.
+    pub trace: Vec<SweepStats>,
+    /// The sweep whose state was chosen.
+    pub chosen_sweep: usize,
+}
+
+/// Runs `sweeps` sweeps of `s`, calling `on_sweep` after each (for progress
+/// bars and traces), and returns `keep` of the state `estimate` chooses, called
+/// only when a sweep's state becomes the chosen one (for [`Estimate::Last`],
+/// once, after the last sweep): a caller that needs only the labels does not pay
+/// for a mixture per improvement.
+pub fn run_chain<R: Rng + ?Sized, T>(
+    s: &mut GibbsSampler,
+    sweeps: usize,
+    estimate: Estimate,
+    rng: &mut R,
+    mut keep: impl FnMut(&GibbsSampler) -> Result<T>,
+    mut on_sweep: impl FnMut(&GibbsSampler, &SweepStats),
+) -> Result<ChainRun<T>> {
+    if sweeps == 0 {
+        return Err(Error::param("the number of sweeps must be at least 1"));
+    }
+    let mut trace = Vec::with_capacity(sweeps);
+    let mut best: Option<(f64, T, usize)> = None;
+    for t in 0..sweeps {
+        let st = s.sweep(rng)?;
+        on_sweep(s, &st);
+        let better = match (&best, estimate) {
+            (_, Estimate::Last) => t + 1 == sweeps,
+            (None, Estimate::MaxJoint) => true,
+            (Some(b), Estimate::MaxJoint) => st.log_joint > b.0,
+        };
+        if better {
+            best = Some((st.log_joint, keep(s)?, st.sweep));
+        }
+        trace.push(st);
+    }
+    let (log_joint, kept, chosen_sweep) = best.ok_or_else(|| Error::numerical("no sweep ran"))?;
+    Ok(ChainRun {
+        kept,
+        log_joint,
+        trace,
+        chosen_sweep,
+    })
+}
