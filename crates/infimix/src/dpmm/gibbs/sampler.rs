@@ -6,6 +6,8 @@ mod split_merge;
 
 pub use split_merge::SplitMergeStats;
 
+use split_merge::SplitMerge;
+
 use super::params::{GibbsParams, Init, Variant, Weighting};
 use crate::dist::mvnormal::MvNormal;
 use crate::dpmm::categorical::{LazyCategorical, Term, sample_log_categorical};
@@ -64,10 +66,8 @@ pub struct GibbsSampler {
     plain_draws: bool,
     diff: Vec<f64>,
     work: Vec<f64>,
-    /// Scratch of length d^2 (split-merge's union posterior).
-    psi_work: Vec<f64>,
-    /// Split-merge scratch, kept between proposals (allocated on first use).
-    restricted: Option<Box<split_merge::Restricted>>,
+    /// The split-merge moves' scratch, kept between proposals.
+    moves: SplitMerge,
 }
 
 const NONE: usize = usize::MAX;
@@ -124,8 +124,7 @@ impl GibbsSampler {
             plain_draws: false,
             diff,
             work,
-            psi_work: vec![0.0; d * d],
-            restricted: None,
+            moves: SplitMerge::default(),
         };
         s.initialise(init, rng)?;
         Ok(s)
@@ -278,6 +277,26 @@ impl GibbsSampler {
         &self.data[i * self.d..(i + 1) * self.d]
     }
 
+    /// The points that take part in sampling (weight > 0), in sweep order.
+    fn active_points(&self) -> &[usize] {
+        &self.active_points
+    }
+
+    /// The slot of point i (`NONE` for a point of weight 0).
+    fn slot_of(&self, i: usize) -> usize {
+        self.labels[i]
+    }
+
+    /// The cache of slot k.
+    fn cluster(&self, k: usize) -> &ClusterCache {
+        &self.slots[k]
+    }
+
+    /// The settings.
+    fn params(&self) -> &GibbsParams {
+        &self.params
+    }
+
     /// The weight of point i as the labels see it.
     #[inline]
     fn label_weight(&self, i: usize) -> f64 {
@@ -324,6 +343,35 @@ impl GibbsSampler {
         if self.slots[k].count == 0 {
             self.close_slot(k);
         }
+    }
+
+    /// Splits slot `from` in two: the points `moved` go to a new slot, whose cache
+    /// is swapped with `moved_cache`, and `from`'s cache is swapped with
+    /// `kept_cache` (the caller's caches of the two parts; it gets back buffers of
+    /// the right size). Returns the new slot.
+    fn split_slot(
+        &mut self,
+        from: usize,
+        moved: impl IntoIterator<Item = usize>,
+        moved_cache: &mut ClusterCache,
+        kept_cache: &mut ClusterCache,
+    ) -> usize {
+        let new = self.open_slot();
+        for k in moved {
+            self.labels[k] = new;
+        }
+        std::mem::swap(&mut self.slots[new], moved_cache);
+        std::mem::swap(&mut self.slots[from], kept_cache);
+        new
+    }
+
+    /// Merges slot `from` into slot `into`: the points `moved` (every point of
+    /// `from`) join `into`'s cache in the order given, then `from` is closed.
+    fn absorb_slot(&mut self, into: usize, from: usize, moved: impl IntoIterator<Item = usize>) {
+        for k in moved {
+            self.add_point(k, into);
+        }
+        self.close_slot(from);
     }
 
     /// ln of the weighted Chinese-restaurant term of joining slot k:
@@ -524,7 +572,7 @@ impl GibbsSampler {
             }
         }
         let sm = if self.params.split_merge.enabled {
-            split_merge::propose_moves(self, rng)
+            self.propose_split_merge(rng)
         } else {
             SplitMergeStats::default()
         };
@@ -562,12 +610,20 @@ impl GibbsSampler {
     /// for the uncollapsed sampler, theta redrawn); alpha is not updated. For tests
     /// of the moves on their own, and for callers that interleave moves themselves.
     pub fn split_merge_step<R: Rng + ?Sized>(&mut self, rng: &mut R) -> Result<SplitMergeStats> {
-        let sm = split_merge::propose_moves(self, rng);
+        let sm = self.propose_split_merge(rng);
         if self.params.variant == Variant::Uncollapsed {
             self.sample_thetas(rng)?;
         }
         self.refresh_caches()?;
         Ok(sm)
+    }
+
+    /// The split-merge proposals of a sweep; their scratch stays with the sampler.
+    fn propose_split_merge<R: Rng + ?Sized>(&mut self, rng: &mut R) -> SplitMergeStats {
+        let mut moves = std::mem::take(&mut self.moves);
+        let stats = moves.propose(self, rng);
+        self.moves = moves;
+        stats
     }
 
     /// Rebuilds every cluster's cache from its points, so that rounding in the

@@ -9,12 +9,19 @@
 //! Restricted scans use the leave-one-out gain ([`ClusterCache::log_marginal_loss`])
 //! so that members that stay cost no factor updates, and only the final scan
 //! computes ln q.
+//!
+//! The moves go through the sampler's methods: they read its points, weights,
+//! labels and caches through accessors and change its state only through
+//! [`GibbsSampler::split_slot`] and [`GibbsSampler::absorb_slot`]; their own
+//! scratch (the two restricted clusters) is [`SplitMerge`], which the sampler
+//! keeps between sweeps.
 
 use super::GibbsSampler;
 use crate::niw::{ClusterCache, NiwPrior, WeightedStats};
 use crate::special::ln_gamma;
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
+use std::iter::once;
 
 /// Counts of one sweep's split-merge proposals.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -29,20 +36,37 @@ pub struct SplitMergeStats {
     pub merges_accepted: usize,
 }
 
-/// Makes the configured number of proposals.
-pub(super) fn propose_moves<R: Rng + ?Sized>(s: &mut GibbsSampler, rng: &mut R) -> SplitMergeStats {
-    let mut stats = SplitMergeStats::default();
-    for _ in 0..s.params.split_merge.proposals_per_sweep {
-        propose_one(s, rng, &mut stats);
+/// The split-merge moves' own state: the scratch of one proposal, kept by the
+/// sampler between proposals (allocated on first use), so that a sweep
+/// allocates nothing once the buffers have grown.
+#[derive(Debug, Clone, Default)]
+pub(super) struct SplitMerge {
+    scratch: Option<Box<Restricted>>,
+}
+
+impl SplitMerge {
+    /// Makes the configured number of proposals on `s`.
+    pub(super) fn propose<R: Rng + ?Sized>(
+        &mut self,
+        s: &mut GibbsSampler,
+        rng: &mut R,
+    ) -> SplitMergeStats {
+        let r = self
+            .scratch
+            .get_or_insert_with(|| Box::new(Restricted::new(s.prior())));
+        let mut stats = SplitMergeStats::default();
+        for _ in 0..s.params().split_merge.proposals_per_sweep {
+            propose_one(s, r, rng, &mut stats);
+        }
+        stats
     }
-    stats
 }
 
 /// Scratch for one proposal: the two restricted clusters, their members and their
-/// statistics. Kept by the sampler between proposals, so that a sweep allocates
-/// nothing once the buffers have grown.
+/// statistics, and the caches' scratch (`diff` and `work` of length d, `psi_work`
+/// of length d^2 for the union's scale matrix).
 #[derive(Debug, Clone)]
-pub(super) struct Restricted {
+struct Restricted {
     a: ClusterCache,
     b: ClusterCache,
     members: Vec<usize>,
@@ -50,20 +74,43 @@ pub(super) struct Restricted {
     original: Vec<bool>,
     stats_a: WeightedStats,
     stats_b: WeightedStats,
+    diff: Vec<f64>,
+    work: Vec<f64>,
+    psi_work: Vec<f64>,
 }
 
 impl Restricted {
-    pub(super) fn new(prior: &NiwPrior) -> Self {
+    fn new(prior: &NiwPrior) -> Self {
+        let d = prior.dim();
         Restricted {
             a: ClusterCache::empty(prior),
             b: ClusterCache::empty(prior),
             members: Vec::new(),
             in_a: Vec::new(),
             original: Vec::new(),
-            stats_a: WeightedStats::new(prior.dim()),
-            stats_b: WeightedStats::new(prior.dim()),
+            stats_a: WeightedStats::new(d),
+            stats_b: WeightedStats::new(d),
+            diff: vec![0.0; d],
+            work: vec![0.0; d],
+            psi_work: vec![0.0; d * d],
         }
     }
+}
+
+/// The members of cluster c_j in a merge proposal (those that were not in c_i
+/// when it was made: `original` is false), in order, then its anchor j: the
+/// points that join c_i if the merge is accepted.
+fn merged_from<'a>(
+    members: &'a [usize],
+    original: &'a [bool],
+    j: usize,
+) -> impl Iterator<Item = usize> + 'a {
+    members
+        .iter()
+        .zip(original)
+        .filter(|&(_, &in_ci)| !in_ci)
+        .map(|(&k, _)| k)
+        .chain(once(j))
 }
 
 /// ln Gamma(W_c + w) - ln Gamma(W_c) + ln m(x | c) (ln W_c + ln m(x | c) for w = 1):
@@ -85,18 +132,18 @@ fn ln_join(c: &mut ClusterCache, x: &[f64], w: f64, diff: &mut [f64], work: &mut
 /// [`ClusterCache::log_marginal_loss`] (the same conditional as removing it first),
 /// so a member that stays costs no downdate and update of the factors.
 fn restricted_scan<R: Rng + ?Sized>(
-    s: &mut GibbsSampler,
+    s: &GibbsSampler,
     r: &mut Restricted,
     forced: Option<&[bool]>,
     want_q: bool,
     rng: &mut R,
 ) -> f64 {
-    let d = s.d;
+    let prior = s.prior();
+    let (diff, work) = (&mut r.diff, &mut r.work);
     let mut log_q = 0.0;
     for m in 0..r.members.len() {
         let k = r.members[m];
-        let w = s.weights[k];
-        let x = &s.data[k * d..(k + 1) * d];
+        let (x, w) = (s.point(k), s.weights()[k]);
         let was_a = r.in_a[m];
         let (own, other) = if was_a {
             (&mut r.a, &mut r.b)
@@ -104,14 +151,14 @@ fn restricted_scan<R: Rng + ?Sized>(
             (&mut r.b, &mut r.a)
         };
         // ln of the two unnormalised conditionals, own side first.
-        let (l_own, removed) = match own.log_marginal_loss(x, w, &mut s.diff, &mut s.work) {
+        let (l_own, removed) = match own.log_marginal_loss(x, w, diff, work) {
             Some(g) => (own.ln_crp_rejoin(w) + g, false),
             None => {
-                own.remove(x, w, &s.prior, &mut s.diff, &mut s.work);
-                (ln_join(own, x, w, &mut s.diff, &mut s.work), true)
+                own.remove(x, w, prior, diff, work);
+                (ln_join(own, x, w, diff, work), true)
             }
         };
-        let l_other = ln_join(other, x, w, &mut s.diff, &mut s.work);
+        let l_other = ln_join(other, x, w, diff, work);
         let (la, lb) = if was_a {
             (l_own, l_other)
         } else {
@@ -143,13 +190,13 @@ fn restricted_scan<R: Rng + ?Sized>(
         r.in_a[m] = to_a;
         if to_a == was_a {
             if removed {
-                own.add(x, w, &mut s.diff, &mut s.work);
+                own.add(x, w, diff, work);
             }
         } else {
             if !removed {
-                own.remove(x, w, &s.prior, &mut s.diff, &mut s.work);
+                own.remove(x, w, prior, diff, work);
             }
-            other.add(x, w, &mut s.diff, &mut s.work);
+            other.add(x, w, diff, work);
         }
     }
     log_q
@@ -164,40 +211,41 @@ fn restricted_scan<R: Rng + ?Sized>(
 /// and the merge that undoes it build the same launch state, and only the final
 /// restricted scan's probability q enters the acceptance ratio. A launch near a
 /// sensible split needs fewer intermediate scans to propose one.
-fn launch(s: &mut GibbsSampler, i: usize, j: usize, r: &mut Restricted) {
-    let d = s.d;
-    let (xi, xj) = (&s.data[i * d..(i + 1) * d], &s.data[j * d..(j + 1) * d]);
+fn launch(s: &GibbsSampler, i: usize, j: usize, r: &mut Restricted) {
+    let (prior, weights) = (s.prior(), s.weights());
+    let (xi, xj) = (s.point(i), s.point(j));
     r.stats_a.clear();
     r.stats_b.clear();
-    r.stats_a.observe(xi, s.weights[i]);
-    r.stats_b.observe(xj, s.weights[j]);
+    r.stats_a.observe(xi, weights[i]);
+    r.stats_b.observe(xj, weights[j]);
     r.in_a.clear();
     for &k in &r.members {
-        let x = &s.data[k * d..(k + 1) * d];
+        let x = s.point(k);
         let to_a = sq_dist(x, xi) <= sq_dist(x, xj);
         if to_a {
-            r.stats_a.observe(x, s.weights[k]);
+            r.stats_a.observe(x, weights[k]);
         } else {
-            r.stats_b.observe(x, s.weights[k]);
+            r.stats_b.observe(x, weights[k]);
         }
         r.in_a.push(to_a);
     }
     let n_a = 1 + r.in_a.iter().filter(|&&a| a).count();
     let n_b = r.members.len() + 2 - n_a;
-    let ok = r.a.set_from_stats(&s.prior, &r.stats_a, n_a).is_ok()
-        && r.b.set_from_stats(&s.prior, &r.stats_b, n_b).is_ok();
+    let ok = r.a.set_from_stats(prior, &r.stats_a, n_a).is_ok()
+        && r.b.set_from_stats(prior, &r.stats_b, n_b).is_ok();
     if !ok {
         // Rounding made a scatter matrix indefinite: build the caches point by point.
-        r.a.reset(&s.prior);
-        r.b.reset(&s.prior);
-        r.a.add(xi, s.weights[i], &mut s.diff, &mut s.work);
-        r.b.add(xj, s.weights[j], &mut s.diff, &mut s.work);
+        let (diff, work) = (&mut r.diff, &mut r.work);
+        r.a.reset(prior);
+        r.b.reset(prior);
+        r.a.add(xi, weights[i], diff, work);
+        r.b.add(xj, weights[j], diff, work);
         for (m, &k) in r.members.iter().enumerate() {
-            let x = &s.data[k * d..(k + 1) * d];
+            let x = s.point(k);
             if r.in_a[m] {
-                r.a.add(x, s.weights[k], &mut s.diff, &mut s.work);
+                r.a.add(x, weights[k], diff, work);
             } else {
-                r.b.add(x, s.weights[k], &mut s.diff, &mut s.work);
+                r.b.add(x, weights[k], diff, work);
             }
         }
     }
@@ -208,20 +256,24 @@ fn sq_dist(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(u, v)| (u - v) * (u - v)).sum()
 }
 
-fn propose_one<R: Rng + ?Sized>(s: &mut GibbsSampler, rng: &mut R, stats: &mut SplitMergeStats) {
-    let np = s.active_points.len();
+fn propose_one<R: Rng + ?Sized>(
+    s: &mut GibbsSampler,
+    r: &mut Restricted,
+    rng: &mut R,
+    stats: &mut SplitMergeStats,
+) {
+    let np = s.active_points().len();
     if np < 2 {
         return;
     }
-    let d = s.d;
     let ia = rng.random_range(0..np);
     let mut ib = rng.random_range(0..np - 1);
     if ib >= ia {
         ib += 1;
     }
-    let (i, j) = (s.active_points[ia], s.active_points[ib]);
-    let (ci, cj) = (s.labels[i], s.labels[j]);
-    let ln_alpha = s.alpha.ln();
+    let (i, j) = (s.active_points()[ia], s.active_points()[ib]);
+    let (ci, cj) = (s.slot_of(i), s.slot_of(j));
+    let ln_alpha = s.alpha().ln();
     // A merge is accepted when ln u < bound + ln q(original split), where bound is
     // the ratio of the joint densities and ln q <= 0. Drawing u first and rejecting
     // when ln u >= bound, before the launch state is built, makes the same
@@ -233,13 +285,13 @@ fn propose_one<R: Rng + ?Sized>(s: &mut GibbsSampler, rng: &mut R, stats: &mut S
         None
     } else {
         let ln_u = rng.random::<f64>().ln();
-        let (a, b) = (&s.slots[ci], &s.slots[cj]);
-        let union = a.log_marginal_of_union(b, &s.prior, &mut s.psi_work);
+        let (a, b, prior) = (s.cluster(ci), s.cluster(cj), s.prior());
+        let union = a.log_marginal_of_union(b, prior, &mut r.psi_work);
         let bound = union.map(|lm_union| {
             -ln_alpha + ln_gamma(a.weight + b.weight) - ln_gamma(a.weight) - ln_gamma(b.weight)
                 + lm_union
-                - a.log_marginal(&s.prior)
-                - b.log_marginal(&s.prior)
+                - a.log_marginal(prior)
+                - b.log_marginal(prior)
         });
         if let Some(bound) = bound
             && !(ln_u < bound)
@@ -249,105 +301,71 @@ fn propose_one<R: Rng + ?Sized>(s: &mut GibbsSampler, rng: &mut R, stats: &mut S
         }
         Some((ln_u, bound))
     };
-    let mut r = s
-        .restricted
-        .take()
-        .unwrap_or_else(|| Box::new(Restricted::new(&s.prior)));
     r.members.clear();
     r.members.extend(
-        s.active_points
+        s.active_points()
             .iter()
             .copied()
-            .filter(|&k| k != i && k != j && (s.labels[k] == ci || s.labels[k] == cj)),
+            .filter(|&k| k != i && k != j && (s.slot_of(k) == ci || s.slot_of(k) == cj)),
     );
     // Launch state: i in A, j in B, each other member with the nearer of x_i and
     // x_j, then intermediate scans.
-    launch(s, i, j, &mut r);
-    for _ in 0..s.params.split_merge.intermediate_scans {
-        restricted_scan(s, &mut r, None, false, rng);
+    launch(s, i, j, r);
+    for _ in 0..s.params().split_merge.intermediate_scans {
+        restricted_scan(s, r, None, false, rng);
     }
     match merge_test {
         None => {
             stats.splits_proposed += 1;
-            let log_q = restricted_scan(s, &mut r, None, true, rng);
-            let whole = &s.slots[ci];
+            let log_q = restricted_scan(s, r, None, true, rng);
+            let (whole, prior) = (s.cluster(ci), s.prior());
             let log_ratio = ln_alpha + ln_gamma(r.a.weight) + ln_gamma(r.b.weight)
                 - ln_gamma(whole.weight)
-                + r.a.log_marginal(&s.prior)
-                + r.b.log_marginal(&s.prior)
-                - whole.log_marginal(&s.prior)
+                + r.a.log_marginal(prior)
+                + r.b.log_marginal(prior)
+                - whole.log_marginal(prior)
                 - log_q;
             if accept(log_ratio, rng) {
                 stats.splits_accepted += 1;
-                let new = s.open_slot();
-                s.labels[i] = new;
-                for (m, &k) in r.members.iter().enumerate() {
-                    if r.in_a[m] {
-                        s.labels[k] = new;
-                    }
-                }
-                // Swap, not move: the scratch keeps buffers of the right size.
-                std::mem::swap(&mut s.slots[new], &mut r.a);
-                std::mem::swap(&mut s.slots[ci], &mut r.b);
+                // i and the members on side A go to a new slot; swap, not move,
+                // the caches: the scratch keeps buffers of the right size.
+                let side_a = r
+                    .members
+                    .iter()
+                    .zip(&r.in_a)
+                    .filter(|&(_, &to_a)| to_a)
+                    .map(|(&k, _)| k);
+                s.split_slot(ci, once(i).chain(side_a), &mut r.a, &mut r.b);
             }
         }
         Some((ln_u, bound)) => {
             stats.merges_proposed += 1;
             let mut original = std::mem::take(&mut r.original);
             original.clear();
-            original.extend(r.members.iter().map(|&k| s.labels[k] == ci));
-            let log_q = restricted_scan(s, &mut r, Some(&original), true, rng);
+            original.extend(r.members.iter().map(|&k| s.slot_of(k) == ci));
+            let log_q = restricted_scan(s, r, Some(&original), true, rng);
             r.original = original;
-            let (a, b) = (&s.slots[ci], &s.slots[cj]);
+            let (a, b, prior) = (s.cluster(ci), s.cluster(cj), s.prior());
             // The bound from the posteriors when it exists; otherwise (rounding made
             // the union's scale matrix indefinite) from the merged points.
             let bound = bound.unwrap_or_else(|| {
                 let mut merged = a.clone();
-                for &k in r
-                    .members
-                    .iter()
-                    .filter(|&&k| s.labels[k] == cj)
-                    .chain(std::iter::once(&j))
-                {
-                    merged.add(
-                        &s.data[k * d..(k + 1) * d],
-                        s.weights[k],
-                        &mut s.diff,
-                        &mut s.work,
-                    );
+                let (diff, work) = (&mut r.diff, &mut r.work);
+                for k in merged_from(&r.members, &r.original, j) {
+                    merged.add(s.point(k), s.weights()[k], diff, work);
                 }
                 -ln_alpha + ln_gamma(merged.weight) - ln_gamma(a.weight) - ln_gamma(b.weight)
-                    + merged.log_marginal(&s.prior)
-                    - a.log_marginal(&s.prior)
-                    - b.log_marginal(&s.prior)
+                    + merged.log_marginal(prior)
+                    - a.log_marginal(prior)
+                    - b.log_marginal(prior)
             });
             if ln_u < bound + log_q {
                 stats.merges_accepted += 1;
-                // Cluster cj's points join ci's cache, then change label.
-                for &k in r
-                    .members
-                    .iter()
-                    .filter(|&&k| s.labels[k] == cj)
-                    .chain(std::iter::once(&j))
-                {
-                    s.slots[ci].add(
-                        &s.data[k * d..(k + 1) * d],
-                        s.weights[k],
-                        &mut s.diff,
-                        &mut s.work,
-                    );
-                }
-                s.labels[j] = ci;
-                for &k in &r.members {
-                    if s.labels[k] == cj {
-                        s.labels[k] = ci;
-                    }
-                }
-                s.close_slot(cj);
+                // Cluster cj's points join ci's cache, then cj closes.
+                s.absorb_slot(ci, cj, merged_from(&r.members, &r.original, j));
             }
         }
     }
-    s.restricted = Some(r);
 }
 
 fn accept<R: Rng + ?Sized>(log_ratio: f64, rng: &mut R) -> bool {
