@@ -17,6 +17,7 @@ use crate::niw::{ClusterCache, NiwPrior, check_data};
 use crate::special::ln_gamma;
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
+use std::convert::Infallible;
 
 /// What one sweep did.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -60,10 +61,6 @@ pub struct GibbsSampler {
     // Scratch.
     logp: Vec<f64>,
     lazy: LazyCategorical,
-    /// Tests only: draw unit-weight labels from every term computed exactly (the
-    /// reference the lazy draw must match bit for bit).
-    #[cfg(test)]
-    plain_draws: bool,
     diff: Vec<f64>,
     work: Vec<f64>,
     /// The split-merge moves' scratch, kept between proposals.
@@ -120,8 +117,6 @@ impl GibbsSampler {
             sweeps_done: 0,
             logp: Vec::new(),
             lazy: LazyCategorical::default(),
-            #[cfg(test)]
-            plain_draws: false,
             diff,
             work,
             moves: SplitMerge::default(),
@@ -391,30 +386,51 @@ impl GibbsSampler {
         }
     }
 
-    /// Draws a slot for point i (not currently in any cluster) from the collapsed
-    /// conditional; opens a new slot for a new table.
-    fn draw_label_collapsed<R: Rng + ?Sized>(&mut self, i: usize, rng: &mut R) -> usize {
-        let d = self.d;
-        let w = self.label_weight(i);
+    /// Draws where point i goes from the log terms of joining each occupied slot
+    /// (`term(self, k)`, in the order of `occupied`) and `new_lp` of a new table:
+    /// the slot drawn, or `None` for a new table. Every draw from a full list of
+    /// exact terms goes through here.
+    fn draw_slot<R: Rng + ?Sized, E>(
+        &mut self,
+        new_lp: f64,
+        rng: &mut R,
+        mut term: impl FnMut(&mut Self, usize) -> std::result::Result<f64, E>,
+    ) -> std::result::Result<Option<usize>, E> {
         self.logp.clear();
         for idx in 0..self.occupied.len() {
             let k = self.occupied[idx];
-            let x = &self.data[i * d..(i + 1) * d];
-            let lp = if w != 1.0 && matches!(self.params.weighting, Weighting::Full) {
-                self.slots[k].log_join(x, w, &mut self.diff, &mut self.work)
-            } else {
-                self.ln_crp_join(k, w)
-                    + self.slots[k].log_marginal_gain(x, w, &mut self.diff, &mut self.work)
-            };
+            let lp = term(self, k)?;
             self.logp.push(lp);
         }
-        self.logp.push(self.alpha.ln() + self.new_table[i]);
+        self.logp.push(new_lp);
         let choice = sample_log_categorical(&mut self.logp, rng);
-        if choice == self.occupied.len() {
-            self.open_slot()
-        } else {
-            self.occupied[choice]
+        Ok(self.occupied.get(choice).copied())
+    }
+
+    /// The collapsed conditional's term of point i (label weight w) joining slot
+    /// k: the Chinese-restaurant term plus ln m(X_k + x_i) - ln m(X_k).
+    fn log_join_term(&mut self, k: usize, i: usize, w: f64) -> f64 {
+        let x = &self.data[i * self.d..(i + 1) * self.d];
+        match self.params.weighting {
+            Weighting::Full => {
+                log_join_full(&mut self.slots[k], x, w, &mut self.diff, &mut self.work)
+            }
+            Weighting::StatisticsOnly => {
+                self.ln_crp_join(k, w)
+                    + self.slots[k].log_marginal_gain(x, w, &mut self.diff, &mut self.work)
+            }
         }
+    }
+
+    /// Draws a slot for point i (not currently in any cluster) from the collapsed
+    /// conditional; opens a new slot for a new table.
+    fn draw_label_collapsed<R: Rng + ?Sized>(&mut self, i: usize, rng: &mut R) -> usize {
+        let w = self.label_weight(i);
+        let new_lp = self.alpha.ln() + self.new_table[i];
+        let Ok(to) = self.draw_slot(new_lp, rng, |s, k| {
+            Ok::<_, Infallible>(s.log_join_term(k, i, w))
+        });
+        to.unwrap_or_else(|| self.open_slot())
     }
 
     /// One collapsed Gibbs step for point i (in a cluster): draws its label from
@@ -434,82 +450,114 @@ impl GibbsSampler {
     /// case the leave-one-out formula is not available) take the plain remove,
     /// draw, add path.
     fn reseat_collapsed<R: Rng + ?Sized>(&mut self, i: usize, ln_alpha: f64, rng: &mut R) {
-        let d = self.d;
         let w = self.label_weight(i);
-        let k0 = self.labels[i];
-        let x = &self.data[i * d..(i + 1) * d];
-        let own = &mut self.slots[k0];
-        let Some(own_gain) = own.log_marginal_loss(x, w, &mut self.diff, &mut self.work) else {
-            self.remove_point(i);
-            let k = self.draw_label_collapsed(i, rng);
-            self.add_point(i, k);
+        let Some(own_lp) = self.own_term(i, w) else {
+            self.reseat_fresh(i, rng);
             return;
         };
-        // ln Gamma(W_k) - ln Gamma(W_k - w): the Chinese-restaurant term of rejoining.
+        let new_lp = ln_alpha + self.new_table[i];
+        let to = if w == 1.0 {
+            self.draw_lazy(i, own_lp, new_lp, rng)
+        } else {
+            self.draw_exact(i, w, own_lp, new_lp, rng)
+        };
+        self.settle(i, to);
+    }
+
+    /// The log term of point i (label weight w) staying in its own cluster: the
+    /// Chinese-restaurant term of rejoining, ln Gamma(W_k) - ln Gamma(W_k - w),
+    /// plus [`ClusterCache::log_marginal_loss`]; `None` when that is not
+    /// available (a singleton, or rounding).
+    fn own_term(&mut self, i: usize, w: f64) -> Option<f64> {
+        let x = &self.data[i * self.d..(i + 1) * self.d];
+        let own = &mut self.slots[self.labels[i]];
+        let own_gain = own.log_marginal_loss(x, w, &mut self.diff, &mut self.work)?;
         let own_crp = if w == 1.0 {
             own.ln_weight_less_one
         } else {
             own.ln_crp_rejoin(w)
         };
-        let own_lp = own_crp + own_gain;
-        let new_lp = ln_alpha + self.new_table[i];
-        let mut own_pos = usize::MAX;
-        // Tests compare the lazy draw with the plain one on the same chain.
-        #[cfg(test)]
-        let plain = w == 1.0 && self.plain_draws;
-        #[cfg(not(test))]
-        let plain = false;
-        let choice = if w == 1.0 && !plain {
-            self.lazy.clear();
-            let cut = LazyCategorical::cut(own_lp.max(new_lp), self.occupied.len() + 1);
-            for (pos, &k) in self.occupied.iter().enumerate() {
-                let term = if k == k0 {
-                    own_pos = pos;
-                    Term::Exact(own_lp)
+        Some(own_crp + own_gain)
+    }
+
+    /// Reseats point i the plain way: removed from its cluster, drawn from the
+    /// collapsed conditional, added where it was drawn.
+    fn reseat_fresh<R: Rng + ?Sized>(&mut self, i: usize, rng: &mut R) {
+        self.remove_point(i);
+        let k = self.draw_label_collapsed(i, rng);
+        self.add_point(i, k);
+    }
+
+    /// The lazy draw of a unit-weight point i whose own-cluster term is `own_lp`
+    /// and new-table term `new_lp`: the other clusters' terms that cannot change
+    /// the draw enter as upper bounds, and [`LazyCategorical`] computes the rest
+    /// only if needed. The slot drawn, or `None` for a new table.
+    fn draw_lazy<R: Rng + ?Sized>(
+        &mut self,
+        i: usize,
+        own_lp: f64,
+        new_lp: f64,
+        rng: &mut R,
+    ) -> Option<usize> {
+        let k0 = self.labels[i];
+        let x = &self.data[i * self.d..(i + 1) * self.d];
+        self.lazy.clear();
+        let cut = LazyCategorical::cut(own_lp.max(new_lp), self.occupied.len() + 1);
+        for &k in &self.occupied {
+            let term = if k == k0 {
+                Term::Exact(own_lp)
+            } else {
+                // ln W_k + ln p(x | cluster k), or a bound of it if that is negligible.
+                let c = &self.slots[k];
+                let q = c.quad(x, &mut self.diff, &mut self.work);
+                let hi = c.log_join_unit_upper(q);
+                if hi < cut {
+                    Term::Bounded { hi, arg: q }
                 } else {
-                    // ln W_k + ln p(x | cluster k), or a bound of it if that is negligible.
-                    let c = &self.slots[k];
-                    let q = c.quad(x, &mut self.diff, &mut self.work);
-                    let hi = c.log_join_unit_upper(q);
-                    if hi < cut {
-                        Term::Bounded { hi, arg: q }
-                    } else {
-                        Term::Exact(c.log_join_unit(q))
-                    }
-                };
-                self.lazy.push(term);
-            }
-            self.lazy.push(Term::Exact(new_lp));
-            let (slots, occupied) = (&self.slots, &self.occupied);
-            self.lazy
-                .draw(|pos, q| slots[occupied[pos]].log_join_unit(q), rng)
-        } else {
-            // A weighted point (or the tests' plain draw): every term, then the draw.
-            self.logp.clear();
-            for (pos, &k) in self.occupied.iter().enumerate() {
-                let c = &mut self.slots[k];
-                self.logp.push(if k == k0 {
-                    own_pos = pos;
-                    own_lp
-                } else if w == 1.0 {
-                    c.log_join_unit(c.quad(x, &mut self.diff, &mut self.work))
-                } else {
-                    c.log_join(x, w, &mut self.diff, &mut self.work)
-                });
-            }
-            self.logp.push(new_lp);
-            sample_log_categorical(&mut self.logp, rng)
-        };
-        if choice == own_pos {
+                    Term::Exact(c.log_join_unit(q))
+                }
+            };
+            self.lazy.push(term);
+        }
+        self.lazy.push(Term::Exact(new_lp));
+        let (slots, occupied) = (&self.slots, &self.occupied);
+        let pos = self
+            .lazy
+            .draw(|pos, q| slots[occupied[pos]].log_join_unit(q), rng);
+        self.occupied.get(pos).copied()
+    }
+
+    /// The draw of point i (label weight w, in a cluster) from every term computed
+    /// exactly: `own_lp` for its own cluster, [`log_join_term`](Self::log_join_term)
+    /// for the others and `new_lp` for a new table. The slot drawn, or `None`.
+    fn draw_exact<R: Rng + ?Sized>(
+        &mut self,
+        i: usize,
+        w: f64,
+        own_lp: f64,
+        new_lp: f64,
+        rng: &mut R,
+    ) -> Option<usize> {
+        let k0 = self.labels[i];
+        let Ok(to) = self.draw_slot(new_lp, rng, |s, k| {
+            Ok::<_, Infallible>(if k == k0 {
+                own_lp
+            } else {
+                s.log_join_term(k, i, w)
+            })
+        });
+        to
+    }
+
+    /// Moves point i to slot `to` (`None`: a new table) unless it is there
+    /// already. Its own cluster keeps at least one point (the leave-one-out term
+    /// existed), so `occupied` keeps its order and `to` its meaning.
+    fn settle(&mut self, i: usize, to: Option<usize>) {
+        if to == Some(self.labels[i]) {
             return;
         }
-        // The own cluster keeps at least one point, so `occupied` keeps its order.
         self.remove_point(i);
-        let k = if choice == self.occupied.len() {
-            self.open_slot()
-        } else {
-            self.occupied[choice]
-        };
+        let k = to.unwrap_or_else(|| self.open_slot());
         self.add_point(i, k);
     }
 
@@ -519,28 +567,19 @@ impl GibbsSampler {
         i: usize,
         rng: &mut R,
     ) -> Result<Option<usize>> {
-        let d = self.d;
         let w = self.label_weight(i);
-        self.logp.clear();
-        for idx in 0..self.occupied.len() {
-            let k = self.occupied[idx];
-            let x = &self.data[i * d..(i + 1) * d];
-            let lik = match &self.theta[k] {
-                Some(t) => t.log_pdf_with(x, &mut self.work),
+        let new_lp = self.alpha.ln() + self.new_table[i];
+        self.draw_slot(new_lp, rng, |s, k| {
+            let x = &s.data[i * s.d..(i + 1) * s.d];
+            let lik = match &s.theta[k] {
+                Some(t) => t.log_pdf_with(x, &mut s.work),
                 None => {
                     return Err(Error::numerical(
                         "uncollapsed sampler lost a component's parameters",
                     ));
                 }
             };
-            self.logp.push(self.ln_crp_join(k, w) + w * lik);
-        }
-        self.logp.push(self.alpha.ln() + self.new_table[i]);
-        let choice = sample_log_categorical(&mut self.logp, rng);
-        Ok(if choice == self.occupied.len() {
-            None
-        } else {
-            Some(self.occupied[choice])
+            Ok(s.ln_crp_join(k, w) + w * lik)
         })
     }
 
@@ -548,29 +587,43 @@ impl GibbsSampler {
     /// uncollapsed variant) every theta_k, then alpha.
     pub fn sweep<R: Rng + ?Sized>(&mut self, rng: &mut R) -> Result<SweepStats> {
         match self.params.variant {
-            Variant::Collapsed => {
-                let ln_alpha = self.alpha.ln();
-                for idx in 0..self.active_points.len() {
-                    let i = self.active_points[idx];
-                    self.reseat_collapsed(i, ln_alpha, rng);
-                }
-            }
-            Variant::Uncollapsed => {
-                for idx in 0..self.active_points.len() {
-                    let i = self.active_points[idx];
-                    self.remove_point(i);
-                    match self.draw_label_uncollapsed(i, rng)? {
-                        Some(k) => self.add_point(i, k),
-                        None => {
-                            let k = self.open_slot();
-                            self.add_point(i, k);
-                            // Step 2.e: theta_{K+1} from the posterior given x_i.
-                            self.theta[k] = Some(self.sample_theta(k, rng)?);
-                        }
-                    }
+            Variant::Collapsed => self.sweep_collapsed(rng),
+            Variant::Uncollapsed => self.sweep_uncollapsed(rng)?,
+        }
+        self.finish_sweep(rng)
+    }
+
+    /// The collapsed sampler's labels: every active point reseated in turn.
+    fn sweep_collapsed<R: Rng + ?Sized>(&mut self, rng: &mut R) {
+        let ln_alpha = self.alpha.ln();
+        for idx in 0..self.active_points.len() {
+            let i = self.active_points[idx];
+            self.reseat_collapsed(i, ln_alpha, rng);
+        }
+    }
+
+    /// The uncollapsed sampler's labels (thesis Algorithm 1, step 2).
+    fn sweep_uncollapsed<R: Rng + ?Sized>(&mut self, rng: &mut R) -> Result<()> {
+        for idx in 0..self.active_points.len() {
+            let i = self.active_points[idx];
+            self.remove_point(i);
+            match self.draw_label_uncollapsed(i, rng)? {
+                Some(k) => self.add_point(i, k),
+                None => {
+                    let k = self.open_slot();
+                    self.add_point(i, k);
+                    // Step 2.e: theta_{K+1} from the posterior given x_i.
+                    self.theta[k] = Some(self.sample_theta(k, rng)?);
                 }
             }
         }
+        Ok(())
+    }
+
+    /// The rest of a sweep after the labels: split-merge proposals, then (for the
+    /// uncollapsed variant) every theta_k, the periodic rebuild of the caches, and
+    /// alpha; returns what the sweep did.
+    fn finish_sweep<R: Rng + ?Sized>(&mut self, rng: &mut R) -> Result<SweepStats> {
         let sm = if self.params.split_merge.enabled {
             self.propose_split_merge(rng)
         } else {
@@ -762,6 +815,25 @@ impl GibbsSampler {
     }
 }
 
+/// The collapsed conditional's term of a point x of weight w joining the
+/// cluster c when weights count everywhere ([`Weighting::Full`]):
+/// ln W_c + ln p(x | c) for w = 1, and [`ClusterCache::log_join`]
+/// (ln Gamma(W_c + w) - ln Gamma(W_c) + ln m(X_c + x) - ln m(X_c), with its
+/// cached constants) otherwise. The split-merge scans use it too.
+fn log_join_full(
+    c: &mut ClusterCache,
+    x: &[f64],
+    w: f64,
+    diff: &mut [f64],
+    work: &mut [f64],
+) -> f64 {
+    if w == 1.0 {
+        c.ln_weight + c.log_marginal_gain(x, w, diff, work)
+    } else {
+        c.log_join(x, w, diff, work)
+    }
+}
+
 #[inline]
 fn eff_weight(weighting: Weighting, w: f64) -> f64 {
     match weighting {
@@ -795,6 +867,26 @@ mod tests {
         x
     }
 
+    /// A collapsed sweep whose every label is drawn from all its terms computed
+    /// exactly ([`GibbsSampler::draw_exact`], also for unit weights), followed by
+    /// the rest of the sweep as the sampler does it: the chain the lazy draws
+    /// must reproduce bit for bit.
+    fn sweep_with_exact_draws(s: &mut GibbsSampler, rng: &mut ChaCha8Rng) -> SweepStats {
+        let ln_alpha = s.alpha.ln();
+        for idx in 0..s.active_points.len() {
+            let i = s.active_points[idx];
+            let w = s.label_weight(i);
+            match s.own_term(i, w) {
+                Some(own_lp) => {
+                    let to = s.draw_exact(i, w, own_lp, ln_alpha + s.new_table[i], rng);
+                    s.settle(i, to);
+                }
+                None => s.reseat_fresh(i, rng),
+            }
+        }
+        s.finish_sweep(rng).unwrap()
+    }
+
     #[test]
     fn lazy_draws_give_the_chain_of_plain_draws() {
         // Overlapping, separated and far-apart clusters, d = 1, 2 (the inlined
@@ -809,9 +901,9 @@ mod tests {
         ] {
             let x = blobs(600, d, 6, spread, seed);
             let prior = NiwPrior::from_data(&x, d, None).unwrap();
-            let start = |plain: bool| {
+            let start = || {
                 let mut rng = ChaCha8Rng::seed_from_u64(seed);
-                let mut s = GibbsSampler::new(
+                let s = GibbsSampler::new(
                     prior.clone(),
                     &x,
                     None,
@@ -820,14 +912,13 @@ mod tests {
                     &mut rng,
                 )
                 .unwrap();
-                s.plain_draws = plain;
                 (s, rng)
             };
-            let (mut lazy, mut r1) = start(false);
-            let (mut plain, mut r2) = start(true);
+            let (mut lazy, mut r1) = start();
+            let (mut plain, mut r2) = start();
             for sweep in 0..15 {
                 let a = lazy.sweep(&mut r1).unwrap();
-                let b = plain.sweep(&mut r2).unwrap();
+                let b = sweep_with_exact_draws(&mut plain, &mut r2);
                 assert_eq!(
                     lazy.labels, plain.labels,
                     "d {d} spread {spread} sweep {sweep}"

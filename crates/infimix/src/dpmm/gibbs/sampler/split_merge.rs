@@ -16,7 +16,7 @@
 //! scratch (the two restricted clusters) is [`SplitMerge`], which the sampler
 //! keeps between sweeps.
 
-use super::GibbsSampler;
+use super::{GibbsSampler, log_join_full};
 use crate::niw::{ClusterCache, NiwPrior, WeightedStats};
 use crate::special::ln_gamma;
 use rand::{Rng, RngExt};
@@ -113,17 +113,6 @@ fn merged_from<'a>(
         .chain(once(j))
 }
 
-/// ln Gamma(W_c + w) - ln Gamma(W_c) + ln m(x | c) (ln W_c + ln m(x | c) for w = 1):
-/// the conditional of x of weight w joining c ([`ClusterCache::log_join`], with
-/// its cached constants, for w != 1).
-fn ln_join(c: &mut ClusterCache, x: &[f64], w: f64, diff: &mut [f64], work: &mut [f64]) -> f64 {
-    if w == 1.0 {
-        c.ln_weight + c.log_marginal_gain(x, w, diff, work)
-    } else {
-        c.log_join(x, w, diff, work)
-    }
-}
-
 /// One restricted Gibbs scan over the members. With `forced`, each member is put
 /// on its given side instead of sampled. Returns ln q of the choices made
 /// (0 unless `want_q`).
@@ -155,10 +144,10 @@ fn restricted_scan<R: Rng + ?Sized>(
             Some(g) => (own.ln_crp_rejoin(w) + g, false),
             None => {
                 own.remove(x, w, prior, diff, work);
-                (ln_join(own, x, w, diff, work), true)
+                (log_join_full(own, x, w, diff, work), true)
             }
         };
-        let l_other = ln_join(other, x, w, diff, work);
+        let l_other = log_join_full(other, x, w, diff, work);
         let (la, lb) = if was_a {
             (l_own, l_other)
         } else {
