@@ -13,9 +13,9 @@
 
 use infimix::Error;
 use infimix::dpmm::concentration::Concentration;
-use infimix::dpmm::gibbs::{Estimate, GibbsParams, Init, Variant, fit_gibbs};
-use infimix::dpmm::mixture::Mixture;
 use infimix::dpmm::gibbs::SplitMergeParams;
+use infimix::dpmm::gibbs::{Estimate, GibbsFitParams, GibbsParams, Init, Variant, fit_gibbs};
+use infimix::dpmm::mixture::Mixture;
 use infimix::dpmm::vi::{ViParams, fit_vi};
 use infimix::niw::NiwPrior;
 use infimix::problems::Bounds;
@@ -278,10 +278,12 @@ fn fit_mixture<'py>(
                     niw,
                     data,
                     weights,
-                    params,
-                    &Init::Sequential,
-                    max_iter,
-                    estimate,
+                    &GibbsFitParams {
+                        sampler: params,
+                        init: Init::Sequential,
+                        sweeps: max_iter,
+                        estimate,
+                    },
                     &mut rng,
                 )?;
                 let chosen = fit.trace.iter().find(|s| s.sweep == fit.chosen_sweep);

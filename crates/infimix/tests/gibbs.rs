@@ -2,7 +2,9 @@
 //! recovery of separated clusters, and errors on bad input.
 
 use infimix::dpmm::concentration::Concentration;
-use infimix::dpmm::gibbs::{Estimate, GibbsParams, GibbsSampler, Init, Variant, fit_gibbs};
+use infimix::dpmm::gibbs::{
+    Estimate, GibbsFitParams, GibbsParams, GibbsSampler, Init, Variant, fit_gibbs,
+};
 use infimix::metrics::clustering::ari;
 use infimix::niw::NiwPrior;
 use rand::SeedableRng;
@@ -41,10 +43,12 @@ fn unit_weights_are_exactly_the_unweighted_sampler() {
             prior.clone(),
             &x,
             None,
-            params.clone(),
-            &Init::Sequential,
-            20,
-            Estimate::Last,
+            &GibbsFitParams {
+                sampler: params.clone(),
+                init: Init::Sequential,
+                sweeps: 20,
+                estimate: Estimate::Last,
+            },
             &mut ChaCha8Rng::seed_from_u64(7),
         )
         .unwrap();
@@ -52,10 +56,12 @@ fn unit_weights_are_exactly_the_unweighted_sampler() {
             prior.clone(),
             &x,
             Some(&ones),
-            params,
-            &Init::Sequential,
-            20,
-            Estimate::Last,
+            &GibbsFitParams {
+                sampler: params,
+                init: Init::Sequential,
+                sweeps: 20,
+                estimate: Estimate::Last,
+            },
             &mut ChaCha8Rng::seed_from_u64(7),
         )
         .unwrap();
@@ -72,10 +78,12 @@ fn recovers_separated_clusters_from_one_cluster_with_split_merge() {
         prior,
         &x,
         None,
-        GibbsParams::default(),
-        &Init::OneCluster,
-        30,
-        Estimate::MaxJoint,
+        &GibbsFitParams {
+            sampler: GibbsParams::default(),
+            init: Init::OneCluster,
+            sweeps: 30,
+            estimate: Estimate::MaxJoint,
+        },
         &mut ChaCha8Rng::seed_from_u64(3),
     )
     .unwrap();
@@ -125,10 +133,12 @@ fn subsample_start_with_every_point_is_the_sequential_start() {
             prior.clone(),
             &x,
             None,
-            GibbsParams::default(),
-            init,
-            5,
-            Estimate::Last,
+            &GibbsFitParams {
+                sampler: GibbsParams::default(),
+                init: init.clone(),
+                sweeps: 5,
+                estimate: Estimate::Last,
+            },
             &mut ChaCha8Rng::seed_from_u64(10),
         )
         .unwrap()
@@ -210,10 +220,12 @@ fn zero_weight_points_sit_out_and_are_labelled_afterwards() {
         prior,
         &x,
         Some(&w),
-        GibbsParams::default(),
-        &Init::Sequential,
-        20,
-        Estimate::MaxJoint,
+        &GibbsFitParams {
+            sampler: GibbsParams::default(),
+            init: Init::Sequential,
+            sweeps: 20,
+            estimate: Estimate::MaxJoint,
+        },
         &mut ChaCha8Rng::seed_from_u64(8),
     )
     .unwrap();
@@ -263,11 +275,13 @@ fn bad_input_is_an_error_not_a_panic() {
             prior,
             &[1.0, 2.0],
             None,
-            p,
-            &Init::Sequential,
-            0,
-            Estimate::Last,
-            &mut rng
+            &GibbsFitParams {
+                sampler: p,
+                init: Init::Sequential,
+                sweeps: 0,
+                estimate: Estimate::Last,
+            },
+            &mut rng,
         )
         .is_err()
     );

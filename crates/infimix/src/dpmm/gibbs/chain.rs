@@ -36,24 +36,59 @@ pub enum Estimate {
     Last,
 }
 
-/// Runs `sweeps` sweeps and returns the chosen state as a fitted mixture.
-#[allow(clippy::too_many_arguments)] // the sampler's inputs, each one documented; no builder needed
+/// Settings of [`fit_gibbs`]: the sampler's, how its labels start, and the
+/// chain's length and returned state.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GibbsFitParams {
+    /// The sampler's settings.
+    pub sampler: GibbsParams,
+    /// How the labels start.
+    pub init: Init,
+    /// The number of sweeps (>= 1).
+    pub sweeps: usize,
+    /// Which state of the chain to return.
+    pub estimate: Estimate,
+}
+
+impl Default for GibbsFitParams {
+    /// The default sampler from a sequential start, 100 sweeps (as the CLI's
+    /// `cluster` command), the state of highest joint density.
+    fn default() -> Self {
+        GibbsFitParams {
+            sampler: GibbsParams::default(),
+            init: Init::default(),
+            sweeps: 100,
+            estimate: Estimate::default(),
+        }
+    }
+}
+
+impl GibbsFitParams {
+    /// Checks the settings.
+    pub fn validate(&self) -> Result<()> {
+        if self.sweeps == 0 {
+            return Err(Error::param("the number of sweeps must be at least 1"));
+        }
+        self.sampler.validate()
+    }
+}
+
+/// Fits the DP mixture by Gibbs sampling: a [`GibbsSampler`] on the data started
+/// as `params.init` says, `params.sweeps` sweeps ([`run_chain`]), and the state
+/// `params.estimate` chooses as a fitted mixture.
 pub fn fit_gibbs<R: Rng + ?Sized>(
     prior: NiwPrior,
     data: &[f64],
     weights: Option<&[f64]>,
-    params: GibbsParams,
-    init: &Init,
-    sweeps: usize,
-    estimate: Estimate,
+    params: &GibbsFitParams,
     rng: &mut R,
 ) -> Result<GibbsFit> {
-    if sweeps == 0 {
-        return Err(Error::param("the number of sweeps must be at least 1"));
-    }
-    let mut s = GibbsSampler::new(prior, data, weights, params, init, rng)?;
+    params.validate()?;
+    let (sampler, init) = (params.sampler.clone(), &params.init);
+    let mut s = GibbsSampler::new(prior, data, weights, sampler, init, rng)?;
     let keep = |s: &GibbsSampler| Ok((s.labels(), s.mixture()?, s.alpha()));
-    let run = run_chain(&mut s, sweeps, estimate, rng, keep, |_, _| {})?;
+    let run = run_chain(&mut s, params.sweeps, params.estimate, rng, keep, |_, _| {})?;
     let (labels, mixture, alpha) = run.kept;
     Ok(GibbsFit {
         mixture,

@@ -72,6 +72,6 @@ mod chain;
 mod params;
 mod sampler;
 
-pub use chain::{ChainRun, Estimate, GibbsFit, fit_gibbs, run_chain};
+pub use chain::{ChainRun, Estimate, GibbsFit, GibbsFitParams, fit_gibbs, run_chain};
 pub use params::{GibbsParams, Init, SplitMergeParams, Variant, Weighting};
 pub use sampler::{GibbsSampler, SplitMergeStats, SweepStats};
