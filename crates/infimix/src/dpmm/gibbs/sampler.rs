@@ -11,9 +11,10 @@ use split_merge::SplitMerge;
 use super::params::{GibbsParams, Init, Variant, Weighting};
 use crate::dist::mvnormal::MvNormal;
 use crate::dpmm::categorical::{LazyCategorical, Term, sample_log_categorical};
+use crate::dpmm::checked_weights;
 use crate::dpmm::mixture::Mixture;
 use crate::error::{Error, Result};
-use crate::niw::{ClusterCache, NiwPrior, check_data};
+use crate::niw::{ClusterCache, NiwPrior};
 use crate::special::ln_gamma;
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
@@ -86,8 +87,7 @@ impl GibbsSampler {
     ) -> Result<Self> {
         params.validate()?;
         let d = prior.dim();
-        let n = check_data(data, d, weights)?;
-        let weights: Vec<f64> = weights.map_or_else(|| vec![1.0; n], |w| w.to_vec());
+        let (n, weights) = checked_weights(data, d, weights)?;
         let active_points: Vec<usize> = (0..n).filter(|&i| weights[i] > 0.0).collect();
         let empty = ClusterCache::empty(&prior);
         let mut diff = vec![0.0; d];

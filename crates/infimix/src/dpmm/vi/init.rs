@@ -2,6 +2,7 @@
 //! Lloyd iterations, a flat Dirichlet draw per point, or given ones.
 
 use super::ViInit;
+use crate::dpmm::sq_dist;
 use crate::error::{Error, Result};
 use crate::linalg::forward_solve_sq_norm;
 use crate::niw::NiwPrior;
@@ -45,8 +46,6 @@ fn kmeans_pp_responsibilities<R: Rng + ?Sized>(
     for i in 0..n {
         forward_solve_sq_norm(c0, d, &data[i * d..(i + 1) * d], &mut y[i * d..(i + 1) * d]);
     }
-    let sq_dist =
-        |a: &[f64], b: &[f64]| -> f64 { a.iter().zip(b).map(|(u, v)| (u - v) * (u - v)).sum() };
     let draw = |p: &[f64], rng: &mut R| -> Option<usize> {
         let total: f64 = p.iter().sum();
         if !(total > 0.0 && total.is_finite()) {

@@ -8,11 +8,12 @@ mod updates;
 use super::MOVE_RETRY;
 use super::init::initial_responsibilities;
 use super::params::ViParams;
+use crate::dpmm::checked_weights;
 use crate::dpmm::concentration::Concentration;
 use crate::dpmm::mixture::Mixture;
 use crate::error::{Error, Result};
 use crate::linalg::Cholesky;
-use crate::niw::{NiwPosterior, NiwPrior, check_data};
+use crate::niw::{NiwPosterior, NiwPrior};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
@@ -117,8 +118,7 @@ impl ViState {
     ) -> Result<Self> {
         params.validate()?;
         let d = prior.dim();
-        let n = check_data(data, d, weights)?;
-        let weights: Vec<f64> = weights.map_or_else(|| vec![1.0; n], |w| w.to_vec());
+        let (n, weights) = checked_weights(data, d, weights)?;
         let total_weight: f64 = weights.iter().sum();
         if !(total_weight > 0.0 && total_weight.is_finite()) {
             return Err(Error::input(format!(

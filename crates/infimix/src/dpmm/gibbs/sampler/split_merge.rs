@@ -17,6 +17,7 @@
 //! keeps between sweeps.
 
 use super::{GibbsSampler, log_join_full};
+use crate::dpmm::sq_dist;
 use crate::niw::{ClusterCache, NiwPrior, WeightedStats};
 use crate::special::ln_gamma;
 use rand::{Rng, RngExt};
@@ -238,11 +239,6 @@ fn launch(s: &GibbsSampler, i: usize, j: usize, r: &mut Restricted) {
             }
         }
     }
-}
-
-#[inline]
-fn sq_dist(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(u, v)| (u - v) * (u - v)).sum()
 }
 
 fn propose_one<R: Rng + ?Sized>(
