@@ -64,8 +64,9 @@
 //! split or merge in one move instead of through a long chain of unlikely
 //! single-point moves.
 //!
-//! The settings are in `params`, the sampler ([`GibbsSampler`]) in `sampler`,
-//! with the split-merge moves as its child module, and the chain that runs it
+//! The settings are in `params`; the sampler ([`GibbsSampler`]) in `sampler`,
+//! with its starting partition, the collapsed and uncollapsed label draws and
+//! the split-merge moves as its child modules; the chain that runs it
 //! ([`run_chain`], [`fit_gibbs`]) in `chain`.
 
 mod chain;
