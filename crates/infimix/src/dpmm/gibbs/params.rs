@@ -21,7 +21,7 @@ pub enum Variant {
 pub enum Weighting {
     /// Everywhere the model counts points: the Chinese-restaurant terms, the
     /// likelihood of the labels and the component posteriors (the weighted model of
-    /// the module docs).
+    /// the [module docs](crate::dpmm::gibbs)).
     #[default]
     Full,
     /// Only in the component posteriors of the uncollapsed sampler, as the thesis

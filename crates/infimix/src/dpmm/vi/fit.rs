@@ -32,9 +32,10 @@ pub struct ViFit {
 }
 
 /// Fits the DP mixture by variational inference: [`ViState::new`], then
-/// iterations and merge rounds as the module docs say (stop when the ELBO's relative
-/// change is at most `params.tol` and no merge is accepted, or after
-/// `params.max_iter` iterations), and returns the fitted mixture of the final state.
+/// iterations and merge rounds as the [module docs](crate::dpmm::vi) say (stop
+/// when the ELBO's relative change is at most `params.tol` and no merge is
+/// accepted, or after `params.max_iter` iterations), and returns the fitted
+/// mixture of the final state.
 pub fn fit_vi<R: Rng + ?Sized>(
     prior: NiwPrior,
     data: &[f64],

@@ -1,7 +1,7 @@
 //! The collapsed sampler's label draws (Neal 2000, algorithm 3; the conditional
-//! of the module docs): a point's own cluster through its leave-one-out term,
-//! the other clusters' terms exactly, or for a unit-weight point lazily, as
-//! upper bounds where they cannot change the draw.
+//! of the [`gibbs`](crate::dpmm::gibbs) docs): a point's own cluster through its
+//! leave-one-out term, the other clusters' terms exactly, or for a unit-weight
+//! point lazily, as upper bounds where they cannot change the draw.
 
 use super::{GibbsSampler, log_join_full};
 use crate::dpmm::categorical::{LazyCategorical, Term};
@@ -46,8 +46,8 @@ impl GibbsSampler {
     }
 
     /// One collapsed Gibbs step for point i (in a cluster): draws its label from
-    /// the conditional of the module docs given every other label; `ln_alpha` is
-    /// ln alpha.
+    /// the conditional of the [`gibbs`](crate::dpmm::gibbs) docs given every
+    /// other label; `ln_alpha` is ln alpha.
     ///
     /// The point's own cluster without it enters through
     /// [`ClusterCache::log_marginal_loss`] (the same number as removing it and
