@@ -160,6 +160,7 @@ impl GibbsSampler {
         &self.weights
     }
 
+    /// The coordinates of point i.
     fn point(&self, i: usize) -> &[f64] {
         &self.data[i * self.d..(i + 1) * self.d]
     }
@@ -195,6 +196,7 @@ impl GibbsSampler {
         eff_weight(self.params.weighting, self.weights[i])
     }
 
+    /// Opens an empty slot (a free one, or a new one) and returns it.
     fn open_slot(&mut self) -> usize {
         let k = match self.free.pop() {
             Some(k) => k,
@@ -208,6 +210,7 @@ impl GibbsSampler {
         k
     }
 
+    /// Closes slot k: its cache back to the prior, the slot free for reuse.
     fn close_slot(&mut self, k: usize) {
         if let Some(pos) = self.occupied.iter().position(|&s| s == k) {
             self.occupied.remove(pos);
