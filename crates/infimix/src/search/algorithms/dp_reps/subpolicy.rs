@@ -4,7 +4,7 @@
 
 use super::{DpReps, Events};
 use crate::dpmm::gibbs::{Estimate, GibbsParams, GibbsSampler, Init, run_chain};
-use crate::dpmm::split_merge::SplitMergeParams;
+use crate::dpmm::gibbs::SplitMergeParams;
 use crate::error::{Error, Result};
 use crate::linalg::forward_solve_sq_norm;
 use crate::niw::NiwPrior;
