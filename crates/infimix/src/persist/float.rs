@@ -81,7 +81,10 @@ pub mod vec {
 
     /// Reads the entries as [`Float`] does.
     pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
-        Ok(Vec::<Float>::deserialize(d)?.into_iter().map(|f| f.0).collect())
+        Ok(Vec::<Float>::deserialize(d)?
+            .into_iter()
+            .map(|f| f.0)
+            .collect())
     }
 }
 

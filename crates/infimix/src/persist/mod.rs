@@ -232,7 +232,11 @@ impl From<&IterationDiagnostics> for DiagnosticsSaved {
             eta: d.eta.map(Float),
             kl: d.kl.map(Float),
             ess: d.ess.map(Float),
-            extra: d.extra.iter().map(|(k, v)| (k.clone(), Float(*v))).collect(),
+            extra: d
+                .extra
+                .iter()
+                .map(|(k, v)| (k.clone(), Float(*v)))
+                .collect(),
         }
     }
 }
@@ -301,7 +305,9 @@ impl SessionSaved {
         let mut s = Session::new(algorithm, self.options)?;
         let d = s.algorithm.dim();
         if self.archive.len() > s.options.archive_size {
-            return Err(Error::input("the archive holds more points than archive_size"));
+            return Err(Error::input(
+                "the archive holds more points than archive_size",
+            ));
         }
         check_points(
             "the archive",

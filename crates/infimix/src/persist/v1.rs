@@ -22,17 +22,37 @@ const RENAMED: &[(&str, &str, &str)] = &[
     ("dp-reps", "concentration", "mixture.concentration"),
     ("dp-reps", "min_particles", "mixture.min_particles"),
     ("dp-reps", "std_tolerance", "convergence.std_tolerance"),
-    ("dp-reps", "reward_tolerance", "convergence.reward_tolerance"),
+    (
+        "dp-reps",
+        "reward_tolerance",
+        "convergence.reward_tolerance",
+    ),
     ("dp-reps", "std_floor", "retirement.std_floor"),
     ("dp-reps", "stall_iterations", "retirement.stall_iterations"),
     ("dp-reps", "local_gap_ratio", "retirement.local_gap_ratio"),
     ("dp-reps", "max_components", "max_sub_policies"),
-    ("dp-reps", "neighbour_fraction", "exploration.neighbour_fraction"),
-    ("dp-reps", "difference_fraction", "exploration.difference_fraction"),
-    ("dp-reps", "hill_valley_references", "exploration.hill_valley_references"),
+    (
+        "dp-reps",
+        "neighbour_fraction",
+        "exploration.neighbour_fraction",
+    ),
+    (
+        "dp-reps",
+        "difference_fraction",
+        "exploration.difference_fraction",
+    ),
+    (
+        "dp-reps",
+        "hill_valley_references",
+        "exploration.hill_valley_references",
+    ),
     ("dp-reps", "explore_anchors", "exploration.anchors"),
     ("dp-reps", "explore_doublings", "exploration.doublings"),
-    ("dp-reps", "stop_after_empty_explorations", "exploration.stop_after_empty"),
+    (
+        "dp-reps",
+        "stop_after_empty_explorations",
+        "exploration.stop_after_empty",
+    ),
     ("reps", "initial_mean", "start.mean"),
     ("reps", "initial_std", "start.std"),
     ("reps", "std_tolerance", "convergence.std_tolerance"),
@@ -82,11 +102,13 @@ fn bad(what: &str) -> String {
 }
 
 fn object<'a>(v: &'a mut Value, what: &str) -> Result<&'a mut Map<String, Value>, String> {
-    v.as_object_mut().ok_or_else(|| bad(&format!("{what} is not an object")))
+    v.as_object_mut()
+        .ok_or_else(|| bad(&format!("{what} is not an object")))
 }
 
 fn take(m: &mut Map<String, Value>, key: &str) -> Result<Value, String> {
-    m.remove(key).ok_or_else(|| bad(&format!("'{key}' is missing")))
+    m.remove(key)
+        .ok_or_else(|| bad(&format!("'{key}' is missing")))
 }
 
 /// Rewrites a version-1 state file's tree as version 2 (see the module
@@ -95,7 +117,8 @@ pub fn upgrade(tree: &mut Value) -> Result<(), String> {
     let top = object(tree, "the file")?;
     top.insert("version".into(), json!(2));
     let config = object(
-        top.get_mut("config").ok_or_else(|| bad("'config' is missing"))?,
+        top.get_mut("config")
+            .ok_or_else(|| bad("'config' is missing"))?,
         "config",
     )?;
     if let Some(a) = config.get_mut("algorithm") {
@@ -112,11 +135,14 @@ pub fn upgrade(tree: &mut Value) -> Result<(), String> {
         a.insert("name".into(), json!(name));
     }
     let session = object(
-        top.get_mut("session").ok_or_else(|| bad("'session' is missing"))?,
+        top.get_mut("session")
+            .ok_or_else(|| bad("'session' is missing"))?,
         "session",
     )?;
     let options = object(
-        session.get_mut("options").ok_or_else(|| bad("'options' is missing"))?,
+        session
+            .get_mut("options")
+            .ok_or_else(|| bad("'options' is missing"))?,
         "session.options",
     )?;
     options.remove("parallel");
@@ -129,7 +155,9 @@ pub fn upgrade(tree: &mut Value) -> Result<(), String> {
         json!(if partial { "truncate" } else { "skip" }),
     );
     let algorithm = object(
-        session.get_mut("algorithm").ok_or_else(|| bad("'algorithm' is missing"))?,
+        session
+            .get_mut("algorithm")
+            .ok_or_else(|| bad("'algorithm' is missing"))?,
         "session.algorithm",
     )?;
     let (name, state) = algorithm
@@ -182,7 +210,10 @@ fn regroup(algorithm: &str, flat: Map<String, Value>) -> Result<Map<String, Valu
 }
 
 /// The seed of version-1 hyperparameters, and the hyperparameters regrouped.
-fn params_and_seed(algorithm: &str, old: &mut Map<String, Value>) -> Result<(Value, Value), String> {
+fn params_and_seed(
+    algorithm: &str,
+    old: &mut Map<String, Value>,
+) -> Result<(Value, Value), String> {
     let mut params = take(old, "params")?;
     let p = object(&mut params, "params")?;
     let seed = p.remove("seed").unwrap_or(json!(0));

@@ -238,7 +238,8 @@ impl RunSpec {
     /// value). Unknown keys, a seed inside `[algorithm]` and values of the
     /// wrong type are errors that name the key.
     pub fn from_tree(tree: Value) -> Result<RunSpec> {
-        let keys: FileKeys = serde_json::from_value(tree).map_err(|e| Error::param(e.to_string()))?;
+        let keys: FileKeys =
+            serde_json::from_value(tree).map_err(|e| Error::param(e.to_string()))?;
         let mut hyperparameters = keys.algorithm.unwrap_or_default();
         if hyperparameters.contains_key("seed") {
             return Err(Error::param(
@@ -339,7 +340,13 @@ pub fn resolve_algorithm(name: &str, table: Map<String, Value>) -> Result<Algori
     let base = name.parse::<AlgorithmParams>()?;
     let mut tree = serde_json::to_value(&base)
         .map_err(|e| Error::numerical(format!("cannot write the defaults of {name}: {e}")))?;
-    check_keys(&tree, &Value::Object(table.clone()), &mut Vec::new(), &tree, name)?;
+    check_keys(
+        &tree,
+        &Value::Object(table.clone()),
+        &mut Vec::new(),
+        &tree,
+        name,
+    )?;
     merge_into(&mut tree, Value::Object(table));
     serde_json::from_value(tree).map_err(|e| Error::param(format!("[algorithm] of {name}: {e}")))
 }
@@ -395,7 +402,9 @@ fn check_keys(
                 let hint = if let Some(p) = found.first() {
                     format!("; it belongs in {}", table_name(p))
                 } else if let Some(new) = crate::persist::v1::renamed(name_of(root), k) {
-                    format!("; infimix 0.1 called it so, it is now {new} (a dot is a table: [algorithm.group] key)")
+                    format!(
+                        "; infimix 0.1 called it so, it is now {new} (a dot is a table: [algorithm.group] key)"
+                    )
                 } else {
                     let mut keys: Vec<&str> = b.keys().map(String::as_str).collect();
                     keys.sort_unstable();
@@ -468,8 +477,10 @@ mod tests {
 
     #[test]
     fn hyperparameters_start_from_the_named_defaults() {
-        let s = spec(json!({"seed": 4, "algorithm": {"name": "dp-reps-hd", "epsilon": 0.7,
-            "exploration": {"samples": 400}}}))
+        let s = spec(
+            json!({"seed": 4, "algorithm": {"name": "dp-reps-hd", "epsilon": 0.7,
+            "exploration": {"samples": 400}}}),
+        )
         .unwrap();
         let c = s.resolve().unwrap();
         assert_eq!(c.seed, 4);
@@ -510,8 +521,14 @@ mod tests {
                 json!({"algorithm": {"exploration": {"sample": 3}}}),
                 vec!["[algorithm.exploration] has no key 'sample'"],
             ),
-            (json!({"algorithm": {"name": "reps", "seed": 4}}), vec!["top level"]),
-            (json!({"algorithm": {"name": "nope"}}), vec!["unknown algorithm 'nope'"]),
+            (
+                json!({"algorithm": {"name": "reps", "seed": 4}}),
+                vec!["top level"],
+            ),
+            (
+                json!({"algorithm": {"name": "nope"}}),
+                vec!["unknown algorithm 'nope'"],
+            ),
             (json!({"seed": "x"}), vec!["invalid type"]),
             (json!({"budget": 0}), vec!["budget"]),
             (json!({"algorithm": {"name": 3}}), vec!["as a string"]),
@@ -528,8 +545,9 @@ mod tests {
 
     #[test]
     fn upper_layers_win_and_conflicting_algorithms_are_refused() {
-        let file = spec(json!({"seed": 2, "budget": 500, "algorithm": {"name": "reps", "epsilon": 0.3}}))
-            .unwrap();
+        let file =
+            spec(json!({"seed": 2, "budget": 500, "algorithm": {"name": "reps", "epsilon": 0.3}}))
+                .unwrap();
         let flags = RunSpec {
             seed: Some(9),
             ..RunSpec::default()

@@ -132,7 +132,11 @@ pub(crate) fn at_least(algo: &str, name: &str, v: usize, min: usize) -> Result<(
 }
 
 /// The dimension of `bounds`, or the error when `params` were checked for another.
-pub(crate) fn check_dim<P>(algo: &str, params: &Checked<P>, bounds: &crate::problems::Bounds) -> Result<usize> {
+pub(crate) fn check_dim<P>(
+    algo: &str,
+    params: &Checked<P>,
+    bounds: &crate::problems::Bounds,
+) -> Result<usize> {
     let d = bounds.dim();
     if params.dim() != d {
         return Err(Error::param(format!(

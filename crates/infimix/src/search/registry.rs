@@ -215,13 +215,19 @@ impl AlgorithmParams {
     pub fn build(&self, bounds: Bounds, seed: u64) -> Result<Algorithm> {
         let d = bounds.dim();
         Ok(match self {
-            AlgorithmParams::DpReps(p) => Algorithm::DpReps(DpReps::new(p.validate(d)?, bounds, seed)?),
+            AlgorithmParams::DpReps(p) => {
+                Algorithm::DpReps(DpReps::new(p.validate(d)?, bounds, seed)?)
+            }
             AlgorithmParams::DpRepsThesis(p) => {
                 Algorithm::DpRepsThesis(DpRepsThesis::new(p.validate(d)?, bounds, seed)?)
             }
             AlgorithmParams::Reps(p) => Algorithm::Reps(Reps::new(p.validate(d)?, bounds, seed)?),
-            AlgorithmParams::HiReps(p) => Algorithm::HiReps(HiReps::new(p.validate(d)?, bounds, seed)?),
-            AlgorithmParams::Ladips(p) => Algorithm::Ladips(Ladips::new(p.validate(d)?, bounds, seed)?),
+            AlgorithmParams::HiReps(p) => {
+                Algorithm::HiReps(HiReps::new(p.validate(d)?, bounds, seed)?)
+            }
+            AlgorithmParams::Ladips(p) => {
+                Algorithm::Ladips(Ladips::new(p.validate(d)?, bounds, seed)?)
+            }
         })
     }
 }
@@ -317,7 +323,10 @@ mod tests {
             if info.form.ends_with(":K") {
                 assert_eq!(p.to_string(), name);
                 let plain: AlgorithmParams = info.form.trim_end_matches(":K").parse().unwrap();
-                assert_eq!(plain.to_string(), format!("{}:{DEFAULT_OPTIONS}", plain.name()));
+                assert_eq!(
+                    plain.to_string(),
+                    format!("{}:{DEFAULT_OPTIONS}", plain.name())
+                );
             }
         }
         assert!(help().lines().count() == ALGORITHMS.len());

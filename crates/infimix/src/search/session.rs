@@ -113,7 +113,9 @@ impl RunOptions {
             ));
         }
         if self.max_evaluations == Some(0) {
-            return Err(Error::param("max_evaluations (the budget) must be at least 1"));
+            return Err(Error::param(
+                "max_evaluations (the budget) must be at least 1",
+            ));
         }
         if self.max_iterations == Some(0) {
             return Err(Error::param("max_iterations must be at least 1"));
@@ -504,7 +506,11 @@ impl<A: AskTell> Session<A> {
 
     /// Runs the session to its end: [`Session::step`] after step, calling
     /// `observer` after every tell (see [`Observer`]).
-    pub fn run(&mut self, objective: &mut dyn Evaluate, observer: &mut dyn Observer<A>) -> Result<()> {
+    pub fn run(
+        &mut self,
+        objective: &mut dyn Evaluate,
+        observer: &mut dyn Observer<A>,
+    ) -> Result<()> {
         while let Some(step) = self.step(objective)? {
             if observer.observe(self, &step)?.is_break() && !self.is_finished() {
                 self.stop_reasons.push(StopReason::Requested);
@@ -531,7 +537,11 @@ impl<A: AskTell> Session<A> {
 /// Runs `algorithm` on `problem` to the end under `options`, evaluating each
 /// batch in parallel on the current rayon pool (the result does not depend on
 /// the number of threads).
-pub fn run(algorithm: &mut dyn AskTell, problem: &dyn Problem, options: &RunOptions) -> Result<RunResult> {
+pub fn run(
+    algorithm: &mut dyn AskTell,
+    problem: &dyn Problem,
+    options: &RunOptions,
+) -> Result<RunResult> {
     run_observed(algorithm, problem, options, &mut Unobserved)
 }
 

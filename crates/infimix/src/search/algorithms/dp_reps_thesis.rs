@@ -76,7 +76,6 @@ impl DpRepsThesisParams {
         DpRepsThesis::new(self.validate(d)?, bounds, seed)
     }
 
-
     /// Checks the hyperparameters: `alpha_0 > 0`, `0 < epsilon`, at least 2
     /// samples, one sweep and one iteration, a solution weight in `[0, 1]`
     /// (none depends on the dimension).

@@ -101,11 +101,13 @@ impl LadipsParams {
         Ladips::new(self.validate(d)?, bounds, seed)
     }
 
-
     /// Checks the hyperparameters for dimension `d`: positive KL bounds,
     /// `kappa >= 0`, a gating floor in `[0, 1]`, the options and the tolerances.
     pub fn validate(&self, d: usize) -> Result<Checked<Self>> {
-        for (name, v) in [("epsilon", self.epsilon), ("gating.epsilon", self.gating.epsilon)] {
+        for (name, v) in [
+            ("epsilon", self.epsilon),
+            ("gating.epsilon", self.gating.epsilon),
+        ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(Error::param(format!(
                     "ladips: {name} = {v}; a KL bound must be a positive finite number"
@@ -307,4 +309,3 @@ fn ladips_update(
     };
     Ok((next, step))
 }
-

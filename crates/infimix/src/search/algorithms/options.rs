@@ -387,9 +387,9 @@ impl<R: OptionRule + Send> AskTell for OptionSearch<R> {
             ));
         };
         check_rewards(rewards, batch.points.len())?;
-        let (mut next, stats) = self
-            .params
-            .update(&self.mixture, &self.settings, batch, rewards)?;
+        let (mut next, stats) =
+            self.params
+                .update(&self.mixture, &self.settings, batch, rewards)?;
         next.update_bests(batch, rewards);
         let (mean_reward, best, worst) = reward_stats(rewards);
         let n = rewards.len();
@@ -684,7 +684,6 @@ pub fn reward_stats(rewards: &[f64]) -> (f64, f64, f64) {
     (rewards.iter().sum::<f64>() / n, best, worst)
 }
 
-
 /// 1 for `true`, 0 for `false`, for diagnostics.
 pub fn flag(b: bool) -> f64 {
     if b { 1.0 } else { 0.0 }
@@ -771,7 +770,11 @@ impl<R: OptionRule> OptionSearchSaved<R> {
         let max_resamples = a.params.options().max_resamples;
         for (slot, o) in a.mixture.options.iter_mut().zip(self.options) {
             if let Some(x) = &o.best_x {
-                crate::persist::check_points(&format!("{algo}: a best sample"), std::slice::from_ref(x), d)?;
+                crate::persist::check_points(
+                    &format!("{algo}: a best sample"),
+                    std::slice::from_ref(x),
+                    d,
+                )?;
             }
             *slot = OptionPolicy {
                 dist: GaussianSearch::restore(o.distribution, self.bounds.clone(), max_resamples)?,

@@ -107,7 +107,6 @@ impl RepsParams {
         Reps::new(self.validate(d)?, bounds, seed)
     }
 
-
     /// Checks the hyperparameters for dimension `d`: `N >= 2`, `0 < epsilon <
     /// ln N`, the tolerances, a positive ridge, and starting values of
     /// dimension `d` (the mean is checked against the box when the run is built).
@@ -142,7 +141,10 @@ impl RepsParams {
                 self.ridge
             )));
         }
-        for (name, v) in [("start.mean", &self.start.mean), ("start.std", &self.start.std)] {
+        for (name, v) in [
+            ("start.mean", &self.start.mean),
+            ("start.std", &self.start.std),
+        ] {
             if let Some(v) = v {
                 if v.len() != d {
                     return Err(Error::param(format!(

@@ -19,7 +19,12 @@ impl DpReps {
             .collect()
     }
 
-    pub(super) fn archive_insert(archive: &mut Vec<Solution>, x: Vec<f64>, reward: f64, radius: f64) {
+    pub(super) fn archive_insert(
+        archive: &mut Vec<Solution>,
+        x: Vec<f64>,
+        reward: f64,
+        radius: f64,
+    ) {
         if let Some(s) = archive.iter_mut().find(|s| dist(&s.x, &x) <= radius) {
             if reward > s.reward {
                 s.x = x;

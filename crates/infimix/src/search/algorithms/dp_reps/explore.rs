@@ -47,13 +47,19 @@ impl DpReps {
     /// the box, and once at least 2 d good solutions are archived, partly around
     /// them (`exploration.neighbour_fraction`), partly difference proposals
     /// (`exploration.difference_fraction`).
-    pub(super) fn exploration_batch(&self, points: &mut Vec<Vec<f64>>, rng: &mut ChaCha8Rng) -> usize {
+    pub(super) fn exploration_batch(
+        &self,
+        points: &mut Vec<Vec<f64>>,
+        rng: &mut ChaCha8Rng,
+    ) -> usize {
         let d = self.bounds.dim();
         // Each exploration that found nothing new doubles the next one (up to
         // 2^explore_doublings times the base size), so that smaller basins are
         // sampled densely enough to be seen.
         let n = self.params.explore_size(d)
-            << self.empty_explorations.min(self.params.exploration.doublings);
+            << self
+                .empty_explorations
+                .min(self.params.exploration.doublings);
         let centres = self.neighbour_centres();
         let around = if centres.is_empty() {
             0
@@ -61,7 +67,8 @@ impl DpReps {
             (self.params.exploration.neighbour_fraction * n as f64).round() as usize
         };
         // The first `differences` of them are difference proposals.
-        let differences = (self.params.exploration.difference_fraction * around as f64).round() as usize;
+        let differences =
+            (self.params.exploration.difference_fraction * around as f64).round() as usize;
         for i in 0..around {
             if i < differences {
                 points.push(self.difference_sample(&centres, rng));

@@ -277,8 +277,10 @@ impl DpReps {
             let std = self.max_relative_std(&c);
             let spread = c.spread.unwrap_or(f64::INFINITY);
             let converged = std < self.params.retirement.std_floor
-                || (std < self.params.convergence.std_tolerance && spread <= self.params.convergence.reward_tolerance);
-            let stalled = iteration - c.last_improved.min(iteration) > self.params.retirement.stall_iterations;
+                || (std < self.params.convergence.std_tolerance
+                    && spread <= self.params.convergence.reward_tolerance);
+            let stalled = iteration - c.last_improved.min(iteration)
+                > self.params.retirement.stall_iterations;
             let gap = best_found - c.best_reward;
             let local = self.params.retirement.local_gap_ratio > 0.0
                 && gap > self.params.report_tolerance
@@ -476,7 +478,12 @@ mod tests {
     /// Returns the iteration after which the sub-policy was gone, if it was.
     fn sub_policy_near_an_archived_solution(archived_reward: f64) -> (DpReps, Option<usize>) {
         let bounds = Bounds::new(vec![-1.0; 2], vec![1.0; 2]).unwrap();
-        let mut a = DpReps::new(DpRepsParams::default().validate(2).unwrap(), bounds.clone(), 0).unwrap();
+        let mut a = DpReps::new(
+            DpRepsParams::default().validate(2).unwrap(),
+            bounds.clone(),
+            0,
+        )
+        .unwrap();
         a.archive.push(Solution {
             x: vec![0.3, 0.3],
             reward: archived_reward,

@@ -269,7 +269,6 @@ impl DpRepsParams {
         super::DpReps::new(self.validate(d)?, bounds, seed)
     }
 
-
     /// Checks every hyperparameter for dimension `d` (with the defaults that
     /// depend on it resolved).
     pub fn validate(&self, d: usize) -> Result<Checked<Self>> {
@@ -278,7 +277,11 @@ impl DpRepsParams {
         positive(A, "epsilon", self.epsilon)?;
         positive(A, "exploration.epsilon", e.epsilon)?;
         self.convergence.validate(A)?;
-        positive(A, "convergence.std_tolerance", self.convergence.std_tolerance)?;
+        positive(
+            A,
+            "convergence.std_tolerance",
+            self.convergence.std_tolerance,
+        )?;
         positive(A, "retirement.std_floor", self.retirement.std_floor)?;
         if self.retirement.std_floor > self.convergence.std_tolerance {
             return Err(Error::param(format!(
@@ -292,14 +295,23 @@ impl DpRepsParams {
         fraction(A, "exploration.difference_fraction", e.difference_fraction)?;
         non_negative(A, "exploration.difference_jitter", e.difference_jitter)?;
         non_negative(A, "report_tolerance", self.report_tolerance)?;
-        non_negative(A, "retirement.local_gap_ratio", self.retirement.local_gap_ratio)?;
+        non_negative(
+            A,
+            "retirement.local_gap_ratio",
+            self.retirement.local_gap_ratio,
+        )?;
         non_negative(A, "ridge", self.ridge)?;
         self.mixture.concentration.validate()?;
         at_least(A, "mixture.sweeps", self.mixture.sweeps, 1)?;
         at_least(A, "exploration.sweeps", e.sweeps, 1)?;
         at_least(A, "exploration.hill_valley_probes", e.hill_valley_probes, 1)?;
         at_least(A, "max_sub_policies", self.max_sub_policies, 1)?;
-        at_least(A, "retirement.stall_iterations", self.retirement.stall_iterations, 1)?;
+        at_least(
+            A,
+            "retirement.stall_iterations",
+            self.retirement.stall_iterations,
+            1,
+        )?;
         at_least(A, "population", self.population(d), 2)?;
         at_least(A, "mixture.min_particles", self.min_particles(d), 1)?;
         if self.explore_size(d) < 2 * self.min_particles(d) {

@@ -73,9 +73,17 @@ enum PartSaved {
     /// An exploration batch.
     Explore { start: usize, len: usize },
     /// The samples of sub-policy `index`.
-    SubPolicy { index: usize, start: usize, len: usize },
+    SubPolicy {
+        index: usize,
+        start: usize,
+        len: usize,
+    },
     /// The hill-valley probes of candidate `index`.
-    Probe { index: usize, start: usize, len: usize },
+    Probe {
+        index: usize,
+        start: usize,
+        len: usize,
+    },
 }
 
 impl SubPolicySaved {
@@ -90,9 +98,17 @@ impl SubPolicySaved {
     }
 
     fn restore(self, a: &DpReps) -> Result<SubPolicy> {
-        check_points("dp-reps: a best sample", std::slice::from_ref(&self.best_x), a.bounds.dim())?;
+        check_points(
+            "dp-reps: a best sample",
+            std::slice::from_ref(&self.best_x),
+            a.bounds.dim(),
+        )?;
         Ok(SubPolicy {
-            dist: GaussianSearch::restore(self.distribution, a.bounds.clone(), a.params.max_resamples)?,
+            dist: GaussianSearch::restore(
+                self.distribution,
+                a.bounds.clone(),
+                a.params.max_resamples,
+            )?,
             best_x: self.best_x,
             best_reward: self.best_reward,
             last_improved: self.last_improved,
@@ -203,7 +219,10 @@ impl DpRepsSaved {
                         ));
                     }
                 };
-                if start.checked_add(len).is_none_or(|end| end > b.points.len()) {
+                if start
+                    .checked_add(len)
+                    .is_none_or(|end| end > b.points.len())
+                {
                     return Err(Error::input(
                         "dp-reps: a part of the pending batch lies outside its points",
                     ));

@@ -219,4 +219,3 @@ pub(super) fn mahalanobis2(g: &GaussianSearch, x: &[f64], scratch: &mut [f64]) -
     }
     g.chol().inv_quad_form_in_place(scratch)
 }
-

@@ -80,7 +80,6 @@ impl HiRepsParams {
         HiReps::new(self.validate(d)?, bounds, seed)
     }
 
-
     /// Checks the hyperparameters for dimension `d`: a positive KL bound below
     /// `ln N` for the batch of `N = K lambda` samples, `kappa >= 0`, the options
     /// and the tolerances.
@@ -139,7 +138,8 @@ impl OptionRule for HiRepsParams {
         batch: &Batch,
         rewards: &[f64],
     ) -> Result<(OptionMixture, UpdateStats)> {
-        let (next, step) = hireps_update(mixture, settings, batch, rewards, self.epsilon, self.kappa)?;
+        let (next, step) =
+            hireps_update(mixture, settings, batch, rewards, self.epsilon, self.kappa)?;
         let stats = UpdateStats {
             eta: step.eta,
             kl: step.kl,
@@ -246,4 +246,3 @@ struct HiRepsStep {
     refitted: usize,
     pairs: usize,
 }
-
