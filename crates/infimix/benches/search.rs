@@ -8,7 +8,8 @@
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use infimix::problems::Problem;
 use infimix::problems::cec2013::Cec2013;
-use infimix::search::algorithms::build;
+use infimix::search::ask_tell::AskTell;
+use infimix::search::registry::Algorithm;
 use infimix::search::reps::solve_reps;
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
@@ -39,9 +40,9 @@ fn bench_dp_reps(c: &mut Criterion) {
         .sample_size(20)
         .measurement_time(Duration::from_secs(3))
         .warm_up_time(Duration::from_millis(500));
-    let mut algo = build("dp-reps", 1, problem.bounds().clone()).unwrap();
+    let mut algo = Algorithm::by_name("dp-reps", problem.bounds().clone(), 1).unwrap();
     // Past the first iterations, so that the mixture has found its components.
-    let step = |algo: &mut Box<dyn infimix::search::ask_tell::AskTell>| {
+    let step = |algo: &mut Algorithm| {
         let xs = algo.ask().unwrap();
         let r: Vec<f64> = xs.iter().map(|x| problem.evaluate(x)).collect();
         if xs.is_empty() {

@@ -5,13 +5,16 @@
 use infimix::Error;
 use infimix::problems::himmelblau::Himmelblau;
 use infimix::problems::{Bounds, Problem};
-use infimix::search::algorithms::build;
+use infimix::search::algorithms::hireps::dual::{EntropyRegime, HiRepsDual};
+use infimix::search::algorithms::hireps::{HiReps, HiRepsParams};
+use infimix::search::algorithms::ladips::{GatingParams, Ladips, LadipsParams};
+use infimix::search::algorithms::options::{
+    OptionRule, OptionSearch, OptionSearchSaved, OptionsParams,
+};
+use infimix::search::algorithms::reps::RepsParams;
 use infimix::search::ask_tell::AskTell;
-use infimix::search::hireps::{HiReps, HiRepsParams};
-use infimix::search::hireps_dual::{EntropyRegime, HiRepsDual};
-use infimix::search::ladips::{Ladips, LadipsParams};
+use infimix::search::registry::Algorithm;
 use infimix::search::reps::{RepsRegime, solve_reps};
-use infimix::search::reps_algo::{Reps, RepsParams};
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
 
@@ -231,31 +234,22 @@ fn run(a: &mut dyn AskTell, p: &dyn Problem, budget: usize) {
 #[test]
 fn one_option_is_reps() {
     let p = Quadratic::new(3);
-    let mut reps = Reps::new(
-        RepsParams {
-            seed: 4,
-            ..Default::default()
-        },
-        p.bounds().clone(),
-    )
+    let one = OptionsParams {
+        k: 1,
+        ..Default::default()
+    };
+    let mut reps = RepsParams::default().build(p.bounds().clone(), 4).unwrap();
+    let mut hi = HiRepsParams {
+        options: one.clone(),
+        ..Default::default()
+    }
+    .build(p.bounds().clone(), 4)
     .unwrap();
-    let mut hi = HiReps::new(
-        HiRepsParams {
-            options: 1,
-            seed: 4,
-            ..Default::default()
-        },
-        p.bounds().clone(),
-    )
-    .unwrap();
-    let mut la = Ladips::new(
-        LadipsParams {
-            options: 1,
-            seed: 4,
-            ..Default::default()
-        },
-        p.bounds().clone(),
-    )
+    let mut la = LadipsParams {
+        options: one,
+        ..Default::default()
+    }
+    .build(p.bounds().clone(), 4)
     .unwrap();
     for it in 0..8 {
         let x = reps.ask().unwrap();
@@ -299,8 +293,8 @@ fn both_converge_on_a_unimodal_quadratic() {
     for (d, seed) in [(2usize, 0u64), (2, 1), (4, 2)] {
         let p = Quadratic::new(d);
         for name in ["hireps:4", "ladips:4"] {
-            let mut a = build(name, seed, p.bounds().clone()).unwrap();
-            run(a.as_mut(), &p, 60_000);
+            let mut a = Algorithm::by_name(name, p.bounds().clone(), seed).unwrap();
+            run(&mut a, &p, 60_000);
             let best = &a.solutions()[0];
             let err = best
                 .x
@@ -346,9 +340,9 @@ fn himmelblau_seeds(name: &str, seeds: u64) -> Vec<usize> {
     let p = Himmelblau::new();
     (0..seeds)
         .map(|s| {
-            let mut a = build(name, s, p.bounds().clone()).unwrap();
-            run(a.as_mut(), &p, 50_000);
-            himmelblau_found(a.as_ref())
+            let mut a = Algorithm::by_name(name, p.bounds().clone(), s).unwrap();
+            run(&mut a, &p, 50_000);
+            himmelblau_found(&a)
         })
         .collect()
 }
@@ -372,14 +366,14 @@ fn ladips_finds_several_himmelblau_optima() {
 #[test]
 fn ladips_keeps_every_option_alive() {
     let p = Himmelblau::new();
-    let mut a = Ladips::new(
-        LadipsParams {
-            options: 6,
-            seed: 3,
+    let mut a = LadipsParams {
+        options: OptionsParams {
+            k: 6,
             ..Default::default()
         },
-        p.bounds().clone(),
-    )
+        ..Default::default()
+    }
+    .build(p.bounds().clone(), 3)
     .unwrap();
     for _ in 0..40 {
         let xs = a.ask().unwrap();
@@ -395,7 +389,7 @@ fn ladips_keeps_every_option_alive() {
 fn ask_tell_contract() {
     let p = Himmelblau::new();
     for name in ["hireps", "ladips", "hireps:3", "ladips:5"] {
-        let mut a = build(name, 2, p.bounds().clone()).unwrap();
+        let mut a = Algorithm::by_name(name, p.bounds().clone(), 2).unwrap();
         assert!(a.solutions().is_empty());
         assert!(matches!(a.tell(&[1.0]), Err(Error::InvalidInput(_))));
         let x = a.ask().unwrap();
@@ -428,10 +422,13 @@ fn ask_tell_contract() {
             );
         }
     }
-    let hi = build("hireps:3", 0, p.bounds().clone()).unwrap();
+    let hi = Algorithm::by_name("hireps:3", p.bounds().clone(), 0).unwrap();
     assert_eq!(hi.components().len(), 3);
     for bad in ["hireps:0", "hireps:x", "ladips:", "ladips:-2"] {
-        let e = build(bad, 0, p.bounds().clone()).err().unwrap().to_string();
+        let e = Algorithm::by_name(bad, p.bounds().clone(), 0)
+            .err()
+            .unwrap()
+            .to_string();
         assert!(e.contains("K"), "{bad}: {e}");
     }
 }
@@ -439,6 +436,10 @@ fn ask_tell_contract() {
 #[test]
 fn params_are_validated() {
     let b = Himmelblau::new().bounds().clone();
+    let options = |o: OptionsParams| HiRepsParams {
+        options: o,
+        ..Default::default()
+    };
     let bad_hi = [
         HiRepsParams {
             epsilon: 0.0,
@@ -448,23 +449,23 @@ fn params_are_validated() {
             kappa: -1.0,
             ..Default::default()
         },
-        HiRepsParams {
-            options: 0,
+        options(OptionsParams {
+            k: 0,
             ..Default::default()
-        },
-        HiRepsParams {
-            samples_per_option: Some(1),
+        }),
+        options(OptionsParams {
+            population: Some(1),
             ..Default::default()
-        },
-        HiRepsParams {
-            initial_means: Some(vec![vec![0.0, 0.0]]),
+        }),
+        options(OptionsParams {
+            means: Some(vec![vec![0.0, 0.0]]),
             ..Default::default()
-        },
-        HiRepsParams {
-            options: 1,
-            initial_means: Some(vec![vec![9.0, 0.0]]),
+        }),
+        options(OptionsParams {
+            k: 1,
+            means: Some(vec![vec![9.0, 0.0]]),
             ..Default::default()
-        },
+        }),
         HiRepsParams {
             epsilon: 10.0,
             ..Default::default()
@@ -472,52 +473,59 @@ fn params_are_validated() {
     ];
     for p in bad_hi {
         assert!(
-            matches!(
-                HiReps::new(p.clone(), b.clone()),
-                Err(Error::InvalidParameter(_))
-            ),
+            matches!(p.build(b.clone(), 0), Err(Error::InvalidParameter(_))),
             "{p:?}"
         );
     }
     for p in [
         LadipsParams {
-            gating_floor: 1.5,
+            gating: GatingParams {
+                floor: 1.5,
+                ..Default::default()
+            },
             ..Default::default()
         },
         LadipsParams {
-            gating_epsilon: f64::NAN,
+            gating: GatingParams {
+                epsilon: f64::NAN,
+                ..Default::default()
+            },
             ..Default::default()
         },
     ] {
-        assert!(Ladips::new(p, b.clone()).is_err());
+        assert!(p.build(b.clone(), 0).is_err());
     }
 }
 
-/// Equal to a relative 1e-12 (serde_json without its `float_roundtrip`
-/// feature may round the last bit when it parses).
-fn close(a: &[Vec<f64>], b: &[Vec<f64>]) -> bool {
-    a.len() == b.len()
-        && a.iter()
-            .flatten()
-            .zip(b.iter().flatten())
-            .all(|(u, v)| (u - v).abs() <= 1e-12 * (1.0 + u.abs()))
+/// A search through its saved form and JSON text, as state files keep it.
+fn through_saved_form<R>(a: &OptionSearch<R>) -> OptionSearch<R>
+where
+    R: OptionRule + serde::Serialize + serde::de::DeserializeOwned,
+{
+    let text = serde_json::to_string(&OptionSearchSaved::from(a)).unwrap();
+    serde_json::from_str::<OptionSearchSaved<R>>(&text)
+        .unwrap()
+        .restore()
+        .unwrap()
 }
 
 #[test]
 fn state_round_trips_and_continues() {
     let p = Himmelblau::new();
+    let four = OptionsParams {
+        k: 4,
+        ..Default::default()
+    };
     let params = HiRepsParams {
-        options: 4,
-        seed: 8,
+        options: four.clone(),
         ..Default::default()
     };
-    let mut a = HiReps::new(params, p.bounds().clone()).unwrap();
+    let mut a: HiReps = params.build(p.bounds().clone(), 8).unwrap();
     let lparams = LadipsParams {
-        options: 4,
-        seed: 8,
+        options: four,
         ..Default::default()
     };
-    let mut l = Ladips::new(lparams, p.bounds().clone()).unwrap();
+    let mut l: Ladips = lparams.build(p.bounds().clone(), 8).unwrap();
     let eval = |x: &[Vec<f64>]| x.iter().map(|v| p.evaluate(v)).collect::<Vec<_>>();
     for _ in 0..3 {
         let x = a.ask().unwrap();
@@ -525,18 +533,22 @@ fn state_round_trips_and_continues() {
         let x = l.ask().unwrap();
         l.tell(&eval(&x)).unwrap();
     }
-    let mut a2: HiReps = serde_json::from_str(&serde_json::to_string(&a).unwrap()).unwrap();
-    let mut l2: Ladips = serde_json::from_str(&serde_json::to_string(&l).unwrap()).unwrap();
+    let mut a2 = through_saved_form(&a);
+    let mut l2 = through_saved_form(&l);
+    assert_eq!(a2, a);
+    assert_eq!(l2, l);
     for _ in 0..3 {
         let (x, x2) = (a.ask().unwrap(), a2.ask().unwrap());
-        assert!(close(&x, &x2));
+        assert_eq!(x, x2);
         a.tell(&eval(&x)).unwrap();
         a2.tell(&eval(&x2)).unwrap();
         let (x, x2) = (l.ask().unwrap(), l2.ask().unwrap());
-        assert!(close(&x, &x2));
+        assert_eq!(x, x2);
         l.tell(&eval(&x)).unwrap();
         l2.tell(&eval(&x2)).unwrap();
     }
     assert_eq!(a.iteration(), a2.iteration());
     assert_eq!(l.evaluations(), l2.evaluations());
+    assert_eq!(a2, a);
+    assert_eq!(l2, l);
 }

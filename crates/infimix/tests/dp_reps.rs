@@ -2,10 +2,10 @@
 
 use infimix::problems::Problem;
 use infimix::problems::himmelblau::{Himmelblau, HimmelblauVariant};
-use infimix::search::algorithms::{ALGORITHMS, build};
+use infimix::search::algorithms::dp_reps::{DpRepsParams, ExplorationParams, RetirementParams};
+use infimix::search::algorithms::dp_reps_thesis::DpRepsThesisParams;
 use infimix::search::ask_tell::AskTell;
-use infimix::search::dp_reps::{DpReps, DpRepsParams};
-use infimix::search::dp_reps_thesis::{DpRepsThesis, DpRepsThesisParams};
+use infimix::search::params::ConvergenceParams;
 
 fn run(a: &mut dyn AskTell, p: &dyn Problem, budget: usize) {
     while a.evaluations() < budget {
@@ -42,7 +42,9 @@ fn optima_found(a: &dyn AskTell, p: &dyn Problem) -> usize {
 #[test]
 fn dp_reps_finds_all_four_himmelblau_zeros_and_nothing_else() {
     let p = Himmelblau::new();
-    let mut a = DpReps::new(DpRepsParams::default(), p.bounds().clone()).unwrap();
+    let mut a = DpRepsParams::default()
+        .build(p.bounds().clone(), 0)
+        .unwrap();
     run(&mut a, &p, 8_000);
     assert_eq!(optima_found(&a, &p), 4, "{:?}", a.solutions());
     // No duplicates and no false modes.
@@ -54,14 +56,9 @@ fn dp_reps_finds_all_four_himmelblau_zeros_and_nothing_else() {
 #[test]
 fn dp_reps_finds_the_moved_zeros_of_a_rotated_variant() {
     let p = HimmelblauVariant::from_seed(11);
-    let mut a = DpReps::new(
-        DpRepsParams {
-            seed: 3,
-            ..Default::default()
-        },
-        p.bounds().clone(),
-    )
-    .unwrap();
+    let mut a = DpRepsParams::default()
+        .build(p.bounds().clone(), 3)
+        .unwrap();
     run(&mut a, &p, 8_000);
     assert_eq!(optima_found(&a, &p), 4, "{:?}", a.solutions());
 }
@@ -69,10 +66,12 @@ fn dp_reps_finds_the_moved_zeros_of_a_rotated_variant() {
 #[test]
 fn bad_rewards_are_rejected_and_leave_the_state_unchanged() {
     let p = Himmelblau::new();
-    let mut a = DpReps::new(DpRepsParams::default(), p.bounds().clone()).unwrap();
+    let mut a = DpRepsParams::default()
+        .build(p.bounds().clone(), 0)
+        .unwrap();
     run(&mut a, &p, 1_000);
     let xs = a.ask().unwrap();
-    let before = serde_json::to_string(&a).unwrap();
+    let before = a.clone();
     let mut r: Vec<f64> = xs.iter().map(|x| p.evaluate(x)).collect();
     r[17] = f64::NAN;
     let e = a.tell(&r).unwrap_err().to_string();
@@ -80,7 +79,7 @@ fn bad_rewards_are_rejected_and_leave_the_state_unchanged() {
     r[17] = f64::NEG_INFINITY;
     assert!(a.tell(&r).unwrap_err().to_string().contains("-infinity"));
     assert!(a.tell(&r[..5]).is_err());
-    assert_eq!(serde_json::to_string(&a).unwrap(), before);
+    assert_eq!(a, before);
     // Asking again returns the same batch.
     assert_eq!(a.ask().unwrap(), xs);
 }
@@ -89,14 +88,9 @@ fn bad_rewards_are_rejected_and_leave_the_state_unchanged() {
 fn same_seed_same_run() {
     let p = Himmelblau::new();
     let go = || {
-        let mut a = DpReps::new(
-            DpRepsParams {
-                seed: 5,
-                ..Default::default()
-            },
-            p.bounds().clone(),
-        )
-        .unwrap();
+        let mut a = DpRepsParams::default()
+            .build(p.bounds().clone(), 5)
+            .unwrap();
         run(&mut a, &p, 3_000);
         serde_json::to_string(&a.solutions()).unwrap()
     };
@@ -112,7 +106,7 @@ fn thesis_variant_runs_its_protocol_and_stops() {
         iterations: 5,
         ..Default::default()
     };
-    let mut a = DpRepsThesis::new(params, p.bounds().clone()).unwrap();
+    let mut a = params.build(p.bounds().clone(), 0).unwrap();
     run(&mut a, &p, usize::MAX);
     assert_eq!(a.iteration(), 5);
     assert_eq!(a.evaluations(), 500);
@@ -126,21 +120,6 @@ fn thesis_variant_runs_its_protocol_and_stops() {
     );
 }
 
-#[test]
-fn every_algorithm_builds_and_unknown_names_are_explained() {
-    let p = Himmelblau::new();
-    for name in ALGORITHMS {
-        let mut a = build(name, 1, p.bounds().clone()).unwrap();
-        assert_eq!(a.name(), *name);
-        assert!(!a.ask().unwrap().is_empty());
-    }
-    let e = build("cma", 0, p.bounds().clone())
-        .err()
-        .unwrap()
-        .to_string();
-    assert!(e.contains("dp-reps") && e.contains("cma"), "{e}");
-}
-
 /// A cusp, reward `-|x - 0.3|^0.5`: near the optimum the reward changes far faster
 /// than the distance, as at the Weierstrass components of CEC 2013 problems 11 to
 /// 20. A sub-policy must go on until its rewards stop changing, not stop when its
@@ -149,11 +128,7 @@ fn every_algorithm_builds_and_unknown_names_are_explained() {
 #[test]
 fn dp_reps_converges_onto_a_cusp() {
     let bounds = infimix::problems::Bounds::new(vec![-1.0], vec![1.0]).unwrap();
-    let params = DpRepsParams {
-        seed: 3,
-        ..DpRepsParams::default()
-    };
-    let mut a = DpReps::new(params, bounds).unwrap();
+    let mut a = DpRepsParams::default().build(bounds, 3).unwrap();
     while a.evaluations() < 20_000 && a.stop_reasons().is_empty() {
         let xs = a.ask().unwrap();
         let r: Vec<f64> = xs.iter().map(|x| -(x[0] - 0.3).abs().sqrt()).collect();
@@ -168,52 +143,71 @@ fn dp_reps_converges_onto_a_cusp() {
 #[test]
 fn impossible_convergence_settings_are_explained() {
     let bounds = Himmelblau::new().bounds().clone();
+    let d = DpRepsParams::default;
     let bad = [
         (
             DpRepsParams {
-                std_floor: 1e-3,
-                ..DpRepsParams::default()
+                retirement: RetirementParams {
+                    std_floor: 1e-3,
+                    ..Default::default()
+                },
+                ..d()
             },
-            "std_floor",
+            "retirement.std_floor",
         ),
         (
             DpRepsParams {
-                reward_tolerance: f64::NAN,
-                ..DpRepsParams::default()
+                convergence: ConvergenceParams {
+                    reward_tolerance: f64::NAN,
+                    ..d().convergence
+                },
+                ..d()
             },
-            "reward_tolerance",
+            "convergence.reward_tolerance",
         ),
         (
             DpRepsParams {
-                local_gap_ratio: -1.0,
-                ..DpRepsParams::default()
+                retirement: RetirementParams {
+                    local_gap_ratio: -1.0,
+                    ..Default::default()
+                },
+                ..d()
             },
-            "local_gap_ratio",
+            "retirement.local_gap_ratio",
         ),
         (
             DpRepsParams {
-                explore_min_ess: 1.5,
-                ..DpRepsParams::default()
+                exploration: ExplorationParams {
+                    min_ess: 1.5,
+                    ..Default::default()
+                },
+                ..d()
             },
-            "explore_min_ess",
+            "exploration.min_ess",
         ),
         (
             DpRepsParams {
-                neighbour_fraction: 1.5,
-                ..DpRepsParams::default()
+                exploration: ExplorationParams {
+                    neighbour_fraction: 1.5,
+                    ..Default::default()
+                },
+                ..d()
             },
-            "neighbour_fraction",
+            "exploration.neighbour_fraction",
         ),
         (
             DpRepsParams {
-                difference_fraction: f64::NAN,
-                ..DpRepsParams::default()
+                exploration: ExplorationParams {
+                    difference_fraction: f64::NAN,
+                    ..Default::default()
+                },
+                ..d()
             },
-            "difference_fraction",
+            "exploration.difference_fraction",
         ),
     ];
     for (params, name) in bad {
-        let err = DpReps::new(params, bounds.clone()).unwrap_err().to_string();
+        let err = params.build(bounds.clone(), 0).unwrap_err().to_string();
         assert!(err.contains(name), "{err}");
     }
 }
@@ -237,12 +231,14 @@ fn hill_valley_tests_stop_at_the_first_reference_in_the_same_basin() {
     let bounds = infimix::problems::Bounds::new(vec![-1.0; 2], vec![1.0; 2]).unwrap();
     let reward = |x: &Vec<f64>| -(x[0] - 0.2).powi(2) - (x[1] + 0.1).powi(2);
     let params = DpRepsParams {
-        seed: 5,
-        stop_after_empty_explorations: 0,
+        exploration: ExplorationParams {
+            stop_after_empty: 0,
+            ..Default::default()
+        },
         ..DpRepsParams::default()
     };
     let explore = params.explore_size(2);
-    let mut a = DpReps::new(params, bounds).unwrap();
+    let mut a = params.build(bounds, 5).unwrap();
     let mut probe_batches = 0;
     let mut after_probes = false;
     while a.evaluations() < 30_000 {
@@ -270,13 +266,14 @@ fn hill_valley_tests_stop_at_the_first_reference_in_the_same_basin() {
 }
 
 /// The global optima of CEC 2013 problem `p` that a dp-reps run with `params`
-/// reports at accuracy 1e-4 after `budget` evaluations.
+/// and `seed` reports at accuracy 1e-4 after `budget` evaluations.
 fn global_optima_found(
     p: &infimix::problems::cec2013::Cec2013,
     params: DpRepsParams,
+    seed: u64,
     budget: usize,
 ) -> usize {
-    let mut a = DpReps::new(params, p.bounds().clone()).unwrap();
+    let mut a = params.build(p.bounds().clone(), seed).unwrap();
     run(&mut a, p, budget);
     let pts: Vec<Vec<f64>> = a.solutions().into_iter().map(|s| s.x).collect();
     p.count_global_optima(&pts, 1e-4).unwrap()
@@ -293,11 +290,13 @@ fn exploring_around_found_solutions_finds_the_small_basins() {
     let p = infimix::problems::cec2013::Cec2013::new(7, None).unwrap();
     let found = |neighbour_fraction: f64, seed: u64| {
         let params = DpRepsParams {
-            seed,
-            neighbour_fraction,
+            exploration: ExplorationParams {
+                neighbour_fraction,
+                ..Default::default()
+            },
             ..DpRepsParams::default()
         };
-        global_optima_found(&p, params, 20_000)
+        global_optima_found(&p, params, seed, 20_000)
     };
     let with: Vec<usize> = (0..4).map(|s| found(0.5, s)).collect();
     let without: Vec<usize> = (0..4).map(|s| found(0.0, s)).collect();
@@ -320,11 +319,13 @@ fn difference_proposals_complete_a_lattice_of_optima() {
     let p = infimix::problems::cec2013::Cec2013::new(8, None).unwrap();
     let found = |difference_fraction: f64, seed: u64| {
         let params = DpRepsParams {
-            seed,
-            difference_fraction,
+            exploration: ExplorationParams {
+                difference_fraction,
+                ..Default::default()
+            },
             ..DpRepsParams::default()
         };
-        global_optima_found(&p, params, 200_000)
+        global_optima_found(&p, params, seed, 200_000)
     };
     let with: Vec<usize> = (0..2).map(|s| found(0.5, s)).collect();
     let without: Vec<usize> = (0..2).map(|s| found(0.0, s)).collect();

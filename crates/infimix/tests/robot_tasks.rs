@@ -5,8 +5,8 @@ use infimix::problems::Problem;
 use infimix::problems::arm::{ArmReach, Elbow};
 use infimix::problems::registry::by_name;
 use infimix::problems::via_obstacle::{Side, ViaObstacle};
-use infimix::search::algorithms::build;
-use infimix::search::driver::{RunOptions, run};
+use infimix::search::registry::Algorithm;
+use infimix::search::session::{RunOptions, run};
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
 
@@ -65,12 +65,12 @@ fn dp_reps_finds_both_elbows_of_the_two_link_arm() {
     let p = by_name("arm-reach", None).unwrap();
     let arm = ArmReach::new(2).unwrap();
     let ik = arm.elbow_solutions().unwrap();
-    let mut algo = build("dp-reps", 3, p.bounds().clone()).unwrap();
+    let mut algo = Algorithm::by_name("dp-reps", p.bounds().clone(), 3).unwrap();
     let opts = RunOptions {
         max_evaluations: Some(20_000),
         ..Default::default()
     };
-    let r = run(algo.as_mut(), p.as_ref(), &opts).unwrap();
+    let r = run(&mut algo, p.as_ref(), &opts).unwrap();
     for q in &ik {
         let d = r
             .solutions
@@ -147,12 +147,12 @@ fn two_obstacles_have_four_classes_with_two_reward_levels() {
 #[test]
 fn reps_finds_one_class() {
     let p = ViaObstacle::one_obstacle();
-    let mut algo = build("reps", 0, p.bounds().clone()).unwrap();
+    let mut algo = Algorithm::by_name("reps", p.bounds().clone(), 0).unwrap();
     let opts = RunOptions {
         max_evaluations: Some(30_000),
         ..Default::default()
     };
-    let r = run(algo.as_mut(), &p, &opts).unwrap();
+    let r = run(&mut algo, &p, &opts).unwrap();
     assert_eq!(r.solutions.len(), 1);
     let x = &r.solutions[0].x;
     let c = p.class_of(x).unwrap();

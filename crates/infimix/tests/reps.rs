@@ -1,16 +1,19 @@
-//! Tests of the REPS dual, the weighted Gaussian fit, the Gaussian search
-//! distribution, the `Reps` algorithm and the driver.
+//! Tests of REPS: the dual and its weights, the weighted Gaussian fit, the
+//! Gaussian search distribution, and the `reps` algorithm (one Gaussian).
 
+mod common;
+
+use common::Quadratic;
 use infimix::Error;
 use infimix::problems::{Bounds, Problem};
+use infimix::search::algorithms::reps::{Reps, RepsParams, RepsSaved, StartParams};
 use infimix::search::ask_tell::{AskTell, StopReason};
-use infimix::search::driver::{RunOptions, run};
 use infimix::search::gaussian::GaussianSearch;
+use infimix::search::params::ConvergenceParams;
 use infimix::search::reps::{RepsDual, RepsRegime, solve_reps, weighted_gaussian_fit};
-use infimix::search::reps_algo::{Reps, RepsParams};
+use infimix::search::session::{RunOptions, run};
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 fn rewards(n: usize, seed: u64, kind: usize) -> Vec<f64> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -271,67 +274,13 @@ fn gaussian_samples_stay_in_bounds() {
     assert!((m0 - 0.5).abs() < 5.0 * 0.01 / 4000f64.sqrt());
 }
 
-/// -(x - c)^T A (x - c) with a fixed, well-conditioned A.
-struct Quadratic {
-    c: Vec<f64>,
-    a: Vec<f64>,
-    bounds: Bounds,
-    calls: AtomicUsize,
-}
-
-impl Quadratic {
-    fn new(d: usize) -> Self {
-        let c: Vec<f64> = (0..d).map(|i| 0.3 * i as f64 - 0.7).collect();
-        let mut a = vec![0.0; d * d];
-        for i in 0..d {
-            a[i * d + i] = 1.0 + i as f64;
-            if i + 1 < d {
-                a[i * d + i + 1] = 0.3;
-                a[(i + 1) * d + i] = 0.3;
-            }
-        }
-        Quadratic {
-            c,
-            a,
-            bounds: Bounds::cube(d, -5.0, 5.0).unwrap(),
-            calls: AtomicUsize::new(0),
-        }
-    }
-}
-
-impl Problem for Quadratic {
-    fn name(&self) -> String {
-        "quadratic".into()
-    }
-    fn dim(&self) -> usize {
-        self.c.len()
-    }
-    fn bounds(&self) -> &Bounds {
-        &self.bounds
-    }
-    fn evaluate(&self, x: &[f64]) -> f64 {
-        self.calls.fetch_add(1, Ordering::Relaxed);
-        let d = self.c.len();
-        let diff: Vec<f64> = x.iter().zip(&self.c).map(|(a, b)| a - b).collect();
-        let mut q = 0.0;
-        for i in 0..d {
-            for j in 0..d {
-                q += diff[i] * self.a[i * d + j] * diff[j];
-            }
-        }
-        -q
-    }
-}
-
 #[test]
 fn reps_converges_on_a_quadratic() {
     for (d, seed) in [(2usize, 42u64), (2, 7), (5, 42), (5, 3)] {
         let problem = Quadratic::new(d);
-        let params = RepsParams {
-            seed,
-            ..RepsParams::default()
-        };
-        let mut algo = Reps::new(params, problem.bounds().clone()).unwrap();
+        let mut algo = RepsParams::default()
+            .build(problem.bounds().clone(), seed)
+            .unwrap();
         let opts = RunOptions {
             max_evaluations: Some(200_000),
             ..RunOptions::default()
@@ -371,29 +320,38 @@ fn reps_converges_on_a_quadratic() {
     }
 }
 
+/// A `Reps` through its saved form and JSON text, as state files keep it.
+fn through_saved_form(algo: &Reps) -> Reps {
+    let text = serde_json::to_string(&RepsSaved::from(algo)).unwrap();
+    serde_json::from_str::<RepsSaved>(&text)
+        .unwrap()
+        .restore()
+        .unwrap()
+}
+
 #[test]
 fn bad_rewards_leave_the_state_unchanged() {
     let bounds = Bounds::cube(3, -1.0, 1.0).unwrap();
-    let mut algo = Reps::new(RepsParams::default(), bounds).unwrap();
+    let mut algo = RepsParams::default().build(bounds, 0).unwrap();
     assert!(algo.tell(&[1.0; 36]).is_err()); // no pending batch
     let batch = algo.ask().unwrap();
     assert_eq!(batch, algo.ask().unwrap()); // asking again: the same batch
     let n = batch.len();
     assert_eq!(n, 36);
-    let before = serde_json::to_string(&algo).unwrap();
+    let before = algo.clone();
     for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
         let mut r: Vec<f64> = (0..n).map(|i| i as f64).collect();
         r[17] = bad;
         let err = algo.tell(&r).unwrap_err();
         assert!(err.to_string().contains("sample 17"), "{err}");
-        assert_eq!(serde_json::to_string(&algo).unwrap(), before);
+        assert_eq!(algo, before);
     }
     let err = algo.tell(&[0.0; 35]).unwrap_err();
     assert!(err.to_string().contains("35"), "{err}");
-    assert_eq!(serde_json::to_string(&algo).unwrap(), before);
+    assert_eq!(algo, before);
     assert_eq!(algo.ask().unwrap(), batch);
     assert_eq!(algo.iteration(), 0);
-    // A good tell moves on, and a round trip through serde resumes identically.
+    // A good tell moves on, and a round trip through the saved form resumes identically.
     let r: Vec<f64> = batch
         .iter()
         .map(|x| -x.iter().map(|v| v * v).sum::<f64>())
@@ -404,7 +362,8 @@ fn bad_rewards_leave_the_state_unchanged() {
         (1, 36, 1)
     );
     assert!((diag.kl.unwrap() - 0.5).abs() < 1e-6);
-    let mut copy: Reps = serde_json::from_str(&serde_json::to_string(&algo).unwrap()).unwrap();
+    let mut copy = through_saved_form(&algo);
+    assert_eq!(copy, algo);
     assert_eq!(copy.ask().unwrap(), algo.ask().unwrap());
     assert_ne!(algo.ask().unwrap(), batch);
     assert_eq!(algo.solutions().len(), 1);
@@ -428,15 +387,24 @@ fn reps_params_are_validated() {
             ..Default::default()
         },
         RepsParams {
-            initial_mean: Some(vec![0.5, 2.0]),
+            start: StartParams {
+                mean: Some(vec![0.5, 2.0]),
+                std: None,
+            },
             ..Default::default()
         },
         RepsParams {
-            initial_mean: Some(vec![0.5]),
+            start: StartParams {
+                mean: Some(vec![0.5]),
+                std: None,
+            },
             ..Default::default()
         },
         RepsParams {
-            initial_std: Some(vec![0.1, 0.0]),
+            start: StartParams {
+                mean: None,
+                std: Some(vec![0.1, 0.0]),
+            },
             ..Default::default()
         },
         RepsParams {
@@ -444,160 +412,26 @@ fn reps_params_are_validated() {
             ..Default::default()
         },
         RepsParams {
-            std_tolerance: f64::NAN,
+            convergence: ConvergenceParams {
+                std_tolerance: f64::NAN,
+                ..ConvergenceParams::strict()
+            },
             ..Default::default()
         },
     ];
     for p in bad {
         assert!(
-            matches!(
-                Reps::new(p.clone(), b.clone()),
-                Err(Error::InvalidParameter(_))
-            ),
+            matches!(p.build(b.clone(), 0), Err(Error::InvalidParameter(_))),
             "{p:?}"
         );
     }
-    let algo = Reps::new(RepsParams::default(), b).unwrap();
+    let algo = RepsParams::default().build(b, 0).unwrap();
     assert_eq!(algo.population(), 20);
     assert_eq!(algo.name(), "reps");
     assert!(algo.solutions().is_empty());
     let p: RepsParams = serde_json::from_str(r#"{"epsilon": 0.2}"#).unwrap();
     assert_eq!(p.epsilon, 0.2);
     assert!(serde_json::from_str::<RepsParams>(r#"{"epsilom": 0.2}"#).is_err());
-}
-
-#[test]
-fn driver_respects_the_budget_exactly() {
-    let problem = Quadratic::new(2);
-    for (budget, partial) in [(95, true), (95, false), (100, true), (7, true), (0, true)] {
-        problem.calls.store(0, Ordering::Relaxed);
-        let mut algo = Reps::new(RepsParams::default(), problem.bounds().clone()).unwrap();
-        let opts = RunOptions {
-            max_evaluations: Some(budget),
-            evaluate_partial_batch: partial,
-            ..RunOptions::default()
-        };
-        let res = run(&mut algo, &problem, &opts).unwrap();
-        let calls = problem.calls.load(Ordering::Relaxed);
-        assert_eq!(res.evaluations, calls);
-        let full = budget / 20 * 20;
-        assert_eq!(res.iterations, budget / 20);
-        assert_eq!(algo.evaluations(), full);
-        assert_eq!(
-            calls,
-            if partial { budget } else { full },
-            "budget {budget}"
-        );
-        assert!(res.stop_reasons.contains(&StopReason::Budget));
-        if budget > 0 {
-            assert!(res.archive.len() <= 10 && !res.archive.is_empty());
-            for w in res.archive.windows(2) {
-                assert!(w[0].reward >= w[1].reward);
-            }
-        }
-    }
-    // Iteration limit and target.
-    let mut algo = Reps::new(RepsParams::default(), problem.bounds().clone()).unwrap();
-    let opts = RunOptions {
-        max_iterations: Some(3),
-        ..RunOptions::default()
-    };
-    let res = run(&mut algo, &problem, &opts).unwrap();
-    assert_eq!((res.iterations, res.evaluations), (3, 60));
-    assert_eq!(res.stop_reasons, vec![StopReason::MaxIterations]);
-    let mut algo = Reps::new(RepsParams::default(), problem.bounds().clone()).unwrap();
-    let opts = RunOptions {
-        max_iterations: Some(1000),
-        target: Some(-1e-3),
-        ..RunOptions::default()
-    };
-    let res = run(&mut algo, &problem, &opts).unwrap();
-    assert!(res.stop_reasons.contains(&StopReason::TargetReached));
-    assert!(res.best().unwrap().reward >= -1e-3);
-    assert!(res.trace.last().unwrap().best_reward >= -1e-3);
-    // No limit at all is an error.
-    let mut algo = Reps::new(RepsParams::default(), problem.bounds().clone()).unwrap();
-    assert!(run(&mut algo, &problem, &RunOptions::default()).is_err());
-}
-
-struct Nasty;
-impl Problem for Nasty {
-    fn name(&self) -> String {
-        "nasty".into()
-    }
-    fn dim(&self) -> usize {
-        1
-    }
-    fn bounds(&self) -> &Bounds {
-        static B: std::sync::OnceLock<Bounds> = std::sync::OnceLock::new();
-        B.get_or_init(|| Bounds::cube(1, -1.0, 1.0).unwrap())
-    }
-    fn evaluate(&self, x: &[f64]) -> f64 {
-        if x[0] > 0.5 { f64::NAN } else { x[0] }
-    }
-}
-
-#[test]
-fn driver_reports_non_finite_rewards() {
-    let mut algo = Reps::new(RepsParams::default(), Nasty.bounds().clone()).unwrap();
-    let opts = RunOptions {
-        max_iterations: Some(10),
-        ..RunOptions::default()
-    };
-    let msg = run(&mut algo, &Nasty, &opts).unwrap_err().to_string();
-    assert!(
-        msg.contains("NaN") && msg.contains("sample") && msg.contains("x = ["),
-        "{msg}"
-    );
-    let wrong_dim = Reps::new(RepsParams::default(), Bounds::cube(2, 0.0, 1.0).unwrap());
-    assert!(run(&mut wrong_dim.unwrap(), &Nasty, &opts).is_err());
-}
-
-#[test]
-fn same_result_with_one_and_two_threads() {
-    let problem = Quadratic::new(3);
-    let go = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
-            let params = RepsParams {
-                seed: 9,
-                ..RepsParams::default()
-            };
-            let mut algo = Reps::new(params, problem.bounds().clone()).unwrap();
-            let opts = RunOptions {
-                max_evaluations: Some(3000),
-                ..RunOptions::default()
-            };
-            run(&mut algo, &problem, &opts).unwrap()
-        })
-    };
-    let a = go(1);
-    let b = go(2);
-    assert_eq!(
-        serde_json::to_string(&a).unwrap(),
-        serde_json::to_string(&b).unwrap()
-    );
-    let mut algo = Reps::new(
-        RepsParams {
-            seed: 9,
-            ..RepsParams::default()
-        },
-        problem.bounds().clone(),
-    )
-    .unwrap();
-    let opts = RunOptions {
-        max_evaluations: Some(3000),
-        parallel: false,
-        ..RunOptions::default()
-    };
-    let c = run(&mut algo, &problem, &opts).unwrap();
-    assert_eq!(
-        serde_json::to_string(&a).unwrap(),
-        serde_json::to_string(&c).unwrap()
-    );
 }
 
 #[test]
@@ -667,7 +501,9 @@ impl Problem for Flat {
 
 #[test]
 fn flat_rewards_stop_the_run_with_uniform_weights() {
-    let mut algo = Reps::new(RepsParams::default(), Flat.bounds().clone()).unwrap();
+    let mut algo = RepsParams::default()
+        .build(Flat.bounds().clone(), 0)
+        .unwrap();
     let opts = RunOptions {
         max_iterations: Some(100),
         ..RunOptions::default()
@@ -710,7 +546,7 @@ fn dual_converges_where_newton_ping_pongs() {
         -2.086843169929542,
         -0.6315188003074608,
     ];
-    let sol = infimix::search::reps::solve_reps(&r, 1.0).unwrap();
+    let sol = solve_reps(&r, 1.0).unwrap();
     assert!((sol.kl - 1.0).abs() < 1e-6, "kl {}", sol.kl);
     assert!(sol.iterations < 100, "{} iterations", sol.iterations);
 }
