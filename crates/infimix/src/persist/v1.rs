@@ -88,6 +88,102 @@ const REMOVED: &[(&str, &str, f64)] = &[
     ("dp-reps", "explore_prior_scale", 1.0),
 ];
 
+/// The defaults of version 1's flat hyperparameters (infimix 0.1.0 at commit
+/// 5cb6515), by their version-1 names. Version-1 hyperparameters were read with
+/// `#[serde(default)]`, so a key a file leaves out (files written before the key
+/// existed do) meant this value: [`upgrade`] writes it in before regrouping, so
+/// that a version-1 file keeps its meaning whatever version 2's defaults are,
+/// and a group of version 2 is never left half filled (`convergence` with a
+/// `std_tolerance` and no `reward_tolerance`, which version 2 cannot read).
+fn v1_defaults(algorithm: &str) -> Option<Value> {
+    let options = json!({
+        "options": 8,
+        "epsilon": 0.5,
+        "kappa": 0.9,
+        "samples_per_option": null,
+        "initial_means": null,
+        "initial_std": null,
+        "min_option_ess": null,
+        "std_tolerance": 1e-8,
+        "reward_tolerance": 0.0,
+        "ridge": 1e-10,
+        "max_resamples": 20,
+        "duplicate_radius": 1e-3,
+    });
+    Some(match algorithm {
+        "dp-reps" => json!({
+            "epsilon": 1.0,
+            "explore_epsilon": 1.5,
+            "explore_min_ess": 0.25,
+            "samples_per_component": null,
+            "explore_samples": null,
+            "gibbs_sweeps": 5,
+            "explore_sweeps": 30,
+            "explore_prior_scale": 1.0,
+            "concentration": {"gamma_prior": {"shape": 1.0, "rate": 1.0, "initial": 1.0}},
+            "min_particles": null,
+            "std_tolerance": 1e-4,
+            "reward_tolerance": 1e-6,
+            "std_floor": 1e-13,
+            "stall_iterations": 30,
+            "local_gap_ratio": 3.0,
+            "max_components": 64,
+            "duplicate_radius": 1e-3,
+            "report_tolerance": 1e-3,
+            "ridge": 1e-10,
+            "max_resamples": 20,
+            "taboo_fraction": 0.0,
+            "neighbour_fraction": 0.5,
+            "difference_fraction": 0.5,
+            "hill_valley_references": 3,
+            "explore_anchors": 8,
+            "explore_doublings": 5,
+            "stop_after_empty_explorations": 3,
+        }),
+        "reps" => json!({
+            "epsilon": 0.5,
+            "population": null,
+            "initial_mean": null,
+            "initial_std": null,
+            "std_tolerance": 1e-8,
+            "reward_tolerance": 0.0,
+            "ridge": 1e-10,
+            "max_resamples": 20,
+        }),
+        "hireps" => options,
+        "ladips" => {
+            let mut o = options;
+            o["gating_epsilon"] = json!(0.1);
+            o["gating_floor"] = json!(0.5);
+            o
+        }
+        "dp-reps-thesis" => json!({
+            "alpha_0": 10.0,
+            "epsilon": 0.1,
+            "samples": 500,
+            "sweeps": 150,
+            "iterations": 100,
+            "min_solution_weight": 0.05,
+            "max_resamples": 20,
+        }),
+        _ => return None,
+    })
+}
+
+/// Hyperparameters of version 2 that version 1 did not have, with the values
+/// version 1's code fixed them at, by their version-2 paths.
+fn v1_fixed(algorithm: &str) -> Vec<(String, Value)> {
+    match algorithm {
+        "dp-reps" => vec![
+            // Probes at 1/4, 1/2 and 3/4 of each hill-valley segment.
+            ("exploration.hill_valley_probes".into(), json!(3)),
+            // The jitter of a difference proposal, as a fraction of its step.
+            ("exploration.difference_jitter".into(), json!(0.05)),
+        ],
+        _ => Vec::new(),
+    }
+}
+
 /// Where the version-1 hyperparameter `key` of `algorithm` is now, if it moved.
 pub fn renamed(algorithm: &str, key: &str) -> Option<&'static str> {
     RENAMED
@@ -177,9 +273,14 @@ pub fn upgrade(tree: &mut Value) -> Result<(), String> {
 }
 
 /// Version-1 flat hyperparameters (without `name`) as version-2 groups.
-fn regroup(algorithm: &str, flat: Map<String, Value>) -> Result<Map<String, Value>, String> {
+fn regroup(algorithm: &str, mut flat: Map<String, Value>) -> Result<Map<String, Value>, String> {
+    if let Some(Value::Object(defaults)) = v1_defaults(algorithm) {
+        for (k, v) in defaults {
+            flat.entry(k).or_insert(v);
+        }
+    }
     let mut out = Map::new();
-    for (k, v) in flat {
+    for (k, v) in flat.into_iter().chain(v1_fixed(algorithm)) {
         if k == "seed" {
             continue;
         }
