@@ -1,4 +1,6 @@
-//! Test problems shared by the test files that `mod common;` them.
+//! Test problems and settings shared by the test files that `mod common;`
+//! them (each uses some of them).
+#![allow(dead_code)]
 
 use infimix::problems::{Bounds, Problem};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -32,12 +34,10 @@ impl Quadratic {
     }
 
     /// The evaluations made since the last [`Quadratic::reset_calls`].
-    #[allow(dead_code)]
     pub fn calls(&self) -> usize {
         self.calls.load(Ordering::Relaxed)
     }
 
-    #[allow(dead_code)]
     pub fn reset_calls(&self) {
         self.calls.store(0, Ordering::Relaxed);
     }
@@ -65,4 +65,33 @@ impl Problem for Quadratic {
         }
         -q
     }
+}
+
+/// A budget for a short run of the registry name `name` on Himmelblau (seeds
+/// 5 and 6; quick in the debug test profile) that ends with a final batch that
+/// does not fit (a partial batch), just before the algorithm would stop.
+pub fn small_budget(name: &str) -> usize {
+    match name.split(':').next().unwrap() {
+        // 500 samples an iteration: three and a half.
+        "dp-reps-thesis" => 1_750,
+        // Explorations, hill-valley probes, sub-policies that split, retire
+        // and are archived, explorations that find nothing new (seed 5 stops
+        // at 3 373 evaluations).
+        "dp-reps" => 3_010,
+        // Past that: the preset goes on exploring (it stops at 5 381).
+        "dp-reps-hd" => 5_010,
+        // K = 3 options of 20 samples (seed 5 of hireps:3 converges at 1 740).
+        "hireps" => 1_730,
+        "ladips" => 2_030,
+        // 20 samples an iteration (seed 5 converges at 640).
+        _ => 630,
+    }
+}
+
+/// The registry names of every algorithm and preset, `:K` as `:3`.
+pub fn every_name() -> Vec<String> {
+    infimix::search::registry::ALGORITHMS
+        .iter()
+        .map(|a| a.form.replace(":K", ":3"))
+        .collect()
 }
