@@ -297,11 +297,16 @@ impl From<&Session> for SessionSaved {
 }
 
 impl SessionSaved {
-    /// The session, checked: valid options, an archive of points of the
+    /// The session, checked: valid options, counts of iterations and
+    /// evaluations no run reaches refused, an archive of points of the
     /// algorithm's dimension within its size, a pending count no larger than
     /// the algorithm's batch.
     pub fn restore(self) -> Result<Session> {
         let algorithm = self.algorithm.restore()?;
+        check_count("the run's evaluations", self.evaluations)?;
+        check_count("the run's iterations", self.iterations)?;
+        check_count("the algorithm's evaluations", algorithm.evaluations())?;
+        check_count("the algorithm's iterations", algorithm.iteration())?;
         let mut s = Session::new(algorithm, self.options)?;
         let d = s.algorithm.dim();
         if self.archive.len() > s.options.archive_size {
@@ -331,6 +336,22 @@ impl SessionSaved {
         s.pending = self.pending;
         Ok(s)
     }
+}
+
+/// The largest count of iterations or evaluations a state file may hold:
+/// `2^53`, far more than any run makes, and small enough that counting on
+/// cannot overflow (a hand-edited count of `2^64 - 1` would make the next
+/// `tell` overflow) and that every count is exact as an f64.
+pub const MAX_COUNT: usize = 1 << 53;
+
+/// The error unless `n <= MAX_COUNT`; `what` names the count.
+pub(crate) fn check_count(what: &str, n: usize) -> Result<()> {
+    if n > MAX_COUNT {
+        return Err(Error::input(format!(
+            "{what} = {n} is more than any run makes (at most 2^53)"
+        )));
+    }
+    Ok(())
 }
 
 /// The error unless every point of `points` has `d` finite values; `what`

@@ -3,13 +3,30 @@
 
 use crate::error::{Error, Result};
 
-/// An axis-aligned box `lower <= x <= upper`.
+/// An axis-aligned box `lower <= x <= upper`. Read (deserialised) boxes are
+/// checked as [`Bounds::new`] checks them, so that a box read from a file is
+/// never empty, inverted or infinite.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(try_from = "BoundsRead")]
 pub struct Bounds {
     /// Lower bound of each coordinate.
     pub lower: Vec<f64>,
     /// Upper bound of each coordinate.
     pub upper: Vec<f64>,
+}
+
+/// A [`Bounds`] as read, before its check.
+#[derive(serde::Deserialize)]
+struct BoundsRead {
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+}
+
+impl TryFrom<BoundsRead> for Bounds {
+    type Error = Error;
+    fn try_from(b: BoundsRead) -> Result<Self> {
+        Bounds::new(b.lower, b.upper)
+    }
 }
 
 impl Bounds {

@@ -234,6 +234,13 @@ impl DpRepsSaved {
                 groups,
             });
         }
+        for (what, n) in [
+            ("explorations", self.explorations),
+            ("empty_explorations", self.empty_explorations),
+            ("round_spawned", self.round_spawned),
+        ] {
+            crate::persist::check_count(&format!("dp-reps: {what}"), n)?;
+        }
         a.iteration = self.iteration;
         a.evaluations = self.evaluations;
         a.explorations = self.explorations;
