@@ -2,8 +2,17 @@
 //! foreign and damaged files are refused with a message naming the file, and
 //! the committed version-1 files continue as the release that wrote them did.
 
+mod common;
+
+use common::{every_name, small_budget};
 use infimix::persist::StateFile;
+use infimix::problems::Problem;
+use infimix::problems::himmelblau::Himmelblau;
+use infimix::search::ask_tell::AskTell;
+use infimix::search::config::RunConfig;
+use infimix::search::session::{FinalBatch, RunOptions, Session};
 use serde::Deserialize;
+use serde_json::{Value, json};
 
 /// Himmelblau's reward -f, with exactly the arithmetic of
 /// `examples/asktell_loop.sh` (and of `benchmarks/golden/v1_continue.py`).
@@ -81,57 +90,489 @@ fn version_1_files_continue_as_the_release_that_wrote_them() {
                 .unwrap();
         assert_eq!(&expected.file, name);
         let bytes = std::fs::read(format!("{V1_SEEDS}{name}")).unwrap();
-        let mut state =
-            StateFile::from_text(&bytes, name).unwrap_or_else(|e| panic!("{name}: {e}"));
-        let s = &mut state.session;
-        for (step, batch) in expected.batches.iter().enumerate() {
-            let asked = s.ask().unwrap();
+        let in_memory = continued(&bytes, name, &expected, false);
+        // Saved as version 2 and read back after every ask and every tell, as
+        // `infimix ask` and `infimix tell` do: the same run.
+        let saved = continued(&bytes, name, &expected, true);
+        assert!(
+            saved.to_text().unwrap() == in_memory.to_text().unwrap(),
+            "{name}: saving between the steps changed the run"
+        );
+    }
+}
+
+/// The version-1 file `bytes` continued for the recorded tells, checked
+/// against the recorded batches and status; saved and read back between the
+/// steps when `saves`.
+fn continued(bytes: &[u8], name: &str, expected: &Continued, saves: bool) -> StateFile {
+    let reread = |state: StateFile| {
+        if saves {
+            StateFile::from_text(state.to_text().unwrap().as_bytes(), name).unwrap()
+        } else {
+            state
+        }
+    };
+    let mut state = StateFile::from_text(bytes, name).unwrap_or_else(|e| panic!("{name}: {e}"));
+    for (step, batch) in expected.batches.iter().enumerate() {
+        let asked = state.session.ask().unwrap();
+        state = reread(state);
+        assert!(
+            bits(&asked) == bits(batch),
+            "{name}: batch {step} differs: {} points, first {:?}; recorded {} points, first {:?}",
+            asked.len(),
+            asked.first(),
+            batch.len(),
+            batch.first()
+        );
+        let rewards: Vec<f64> = asked.iter().map(|x| himmelblau_reward(x)).collect();
+        state.session.tell(&rewards).unwrap();
+        state = reread(state);
+    }
+    let s = &state.session;
+    let want = &expected.status;
+    assert_eq!(s.algorithm().name(), want.algorithm, "{name}");
+    assert_eq!(
+        (
+            s.iterations(),
+            s.evaluations(),
+            s.is_finished(),
+            s.pending()
+        ),
+        (
+            want.iteration,
+            want.evaluations,
+            want.finished,
+            want.pending
+        ),
+        "{name}: iteration, evaluations, finished, pending"
+    );
+    assert_eq!(
+        serde_json::to_value(s.stop_reasons()).unwrap(),
+        want.stop_reasons,
+        "{name}: stop reasons"
+    );
+    let solutions = s.solutions();
+    assert_eq!(
+        solutions.len(),
+        want.solutions.len(),
+        "{name}: solutions {solutions:?}"
+    );
+    for (i, (got, w)) in solutions.iter().zip(&want.solutions).enumerate() {
+        same_point(&format!("{name}: solution {i}"), (&got.x, got.reward), w);
+    }
+    match (s.archive().first(), &want.best) {
+        (Some(got), Some(w)) => same_point(&format!("{name}: best"), (&got.x, got.reward), w),
+        (got, w) => assert!(got.is_none() && w.is_none(), "{name}: best {got:?}, {w:?}"),
+    }
+    state
+}
+
+/// The state file of `session`, read back from its text: the same file, which
+/// writes the same text again.
+fn round_trip(config: &RunConfig, session: &Session, what: &str) -> StateFile {
+    let p = Himmelblau::new();
+    let file = StateFile::new(config.clone(), p.bounds().clone(), session.clone());
+    let text = file.to_text().unwrap();
+    assert!(text.ends_with("}\n"), "{what}");
+    let back = StateFile::from_text(text.as_bytes(), "state.json")
+        .unwrap_or_else(|e| panic!("{what}: {e}\n{text}"));
+    assert!(back == file, "{what}: the file read back differs");
+    assert!(back.to_text().unwrap() == text, "{what}: the text differs");
+    back
+}
+
+/// Drives `session` to its end, round-tripping its state file in every state:
+/// fresh, with a batch pending (a partial one at the end of the budget), after
+/// every tell, finished.
+fn every_state_round_trips(config: &RunConfig, mut session: Session, what: &str) -> Session {
+    let p = Himmelblau::new();
+    round_trip(config, &session, &format!("{what}, fresh"));
+    for step in 0.. {
+        let batch = session.ask().unwrap();
+        round_trip(config, &session, &format!("{what}, asked {step}"));
+        if batch.is_empty() {
+            break;
+        }
+        let r: Vec<f64> = batch.iter().map(|x| p.evaluate(x)).collect();
+        session.tell(&r).unwrap();
+        round_trip(config, &session, &format!("{what}, told {step}"));
+    }
+    assert!(session.is_finished(), "{what}");
+    session
+}
+
+#[test]
+fn every_state_of_every_algorithm_round_trips() {
+    let p = Himmelblau::new();
+    for name in every_name() {
+        let config = RunConfig {
+            problem: Some("himmelblau".into()),
+            seed: 11,
+            budget: Some(small_budget(&name)),
+            algorithm: name.parse().unwrap(),
+            ..RunConfig::default()
+        };
+        let session = config.new_session(p.bounds().clone()).unwrap();
+        every_state_round_trips(&config, session, &name);
+        // Every run option saved, and the other ends of a run.
+        for (options, end) in [
+            (
+                RunOptions {
+                    max_evaluations: Some(small_budget(&name)),
+                    max_iterations: Some(2),
+                    target: Some(-1e-12),
+                    archive_size: 3,
+                    final_batch: FinalBatch::Skip,
+                    stop_on_algorithm: false,
+                    keep_trace: false,
+                },
+                "max_iterations",
+            ),
+            (
+                RunOptions {
+                    max_iterations: Some(50),
+                    target: Some(-50.0),
+                    ..RunOptions::default()
+                },
+                "target_reached",
+            ),
+        ] {
+            let algo = config.algorithm.build(p.bounds().clone(), 12).unwrap();
+            let s = Session::new(algo, options).unwrap();
+            let s = every_state_round_trips(&config, s, &format!("{name}, {end}"));
             assert!(
-                bits(&asked) == bits(batch),
-                "{name}: batch {step} differs: {} points, first {:?}; recorded {} points, first {:?}",
-                asked.len(),
-                asked.first(),
-                batch.len(),
-                batch.first()
+                s.stop_reasons().iter().any(|r| r.key() == end),
+                "{name}: {:?}",
+                s.stop_reasons()
             );
-            let rewards: Vec<f64> = asked.iter().map(|x| himmelblau_reward(x)).collect();
-            s.tell(&rewards).unwrap();
         }
-        let want = &expected.status;
-        use infimix::search::ask_tell::AskTell;
-        assert_eq!(s.algorithm().name(), want.algorithm, "{name}");
-        assert_eq!(
-            (
-                s.iterations(),
-                s.evaluations(),
-                s.is_finished(),
-                s.pending()
-            ),
-            (
-                want.iteration,
-                want.evaluations,
-                want.finished,
-                want.pending
-            ),
-            "{name}: iteration, evaluations, finished, pending"
-        );
-        assert_eq!(
-            serde_json::to_value(s.stop_reasons()).unwrap(),
-            want.stop_reasons,
-            "{name}: stop reasons"
-        );
-        let solutions = s.solutions();
-        assert_eq!(
-            solutions.len(),
-            want.solutions.len(),
-            "{name}: solutions {solutions:?}"
-        );
-        for (i, (got, w)) in solutions.iter().zip(&want.solutions).enumerate() {
-            same_point(&format!("{name}: solution {i}"), (&got.x, got.reward), w);
+    }
+}
+
+/// A committed version-1 file read as version 2, and every state of its
+/// continuation (with the v1 rewards), round-trip too.
+#[test]
+fn version_1_files_read_back_as_version_2() {
+    for name in [
+        "dp-reps.json",
+        "dp-reps-1.json",
+        "hireps.json",
+        "ladips.json",
+        "reps.json",
+        "thesis.json",
+        "thesis-1.json",
+    ] {
+        let bytes = std::fs::read(format!("{V1_SEEDS}{name}")).unwrap();
+        let v1 = StateFile::from_text(&bytes, name).unwrap();
+        let text = v1.to_text().unwrap();
+        let tree: Value = serde_json::from_str(&text).unwrap();
+        assert_eq!(tree["version"], 2, "{name}");
+        let v2 = StateFile::from_text(text.as_bytes(), name).unwrap();
+        assert!(v2 == v1, "{name}");
+        assert!(v2.to_text().unwrap() == text, "{name}");
+        // Two steps on, saved and read between each.
+        let mut s = v2.session;
+        for _ in 0..2 {
+            let batch = s.ask().unwrap();
+            s = round_trip(&v2.config, &s, name).session;
+            s.tell(
+                &batch
+                    .iter()
+                    .map(|x| himmelblau_reward(x))
+                    .collect::<Vec<_>>(),
+            )
+            .unwrap();
+            s = round_trip(&v2.config, &s, name).session;
         }
-        match (s.archive().first(), &want.best) {
-            (Some(got), Some(w)) => same_point(&format!("{name}: best"), (&got.x, got.reward), w),
-            (got, w) => assert!(got.is_none() && w.is_none(), "{name}: best {got:?}, {w:?}"),
-        }
+    }
+}
+
+/// Values JSON has no numbers for (a NaN of a diagnostic, an infinite best
+/// reward) are written as strings and read back as they were.
+#[test]
+fn non_finite_values_are_written_as_strings() {
+    let p = Himmelblau::new();
+    let config = RunConfig {
+        algorithm: "hireps:3".parse().unwrap(),
+        ..RunConfig::default()
+    };
+    let mut s = config.new_session(p.bounds().clone()).unwrap();
+    // Before its first tell an option has drawn nothing: its best reward is -infinity.
+    let batch = s.ask().unwrap();
+    let text = round_trip(&config, &s, "hireps").to_text().unwrap();
+    assert!(text.contains("\"best_reward\": \"-Infinity\""), "{text}");
+    s.tell(&batch.iter().map(|x| p.evaluate(x)).collect::<Vec<_>>())
+        .unwrap();
+    let text = StateFile::new(config, p.bounds().clone(), s)
+        .to_text()
+        .unwrap();
+    let mut tree: Value = serde_json::from_str(&text).unwrap();
+    let extra = &mut tree["session"]["trace"][0]["extra"];
+    extra[0][1] = json!("NaN");
+    extra[1][1] = json!("Infinity");
+    let edited = serde_json::to_string_pretty(&tree).unwrap();
+    let back = StateFile::from_text(edited.as_bytes(), "edited.json").unwrap();
+    let d = &back.session.trace()[0];
+    assert!(
+        d.extra[0].1.is_nan() && d.extra[1].1 == f64::INFINITY,
+        "{d:?}"
+    );
+    let again = back.to_text().unwrap();
+    assert!(again.contains("\"NaN\"") && again.contains("\"Infinity\""));
+    assert_eq!(
+        serde_json::from_str::<Value>(&again).unwrap(),
+        tree,
+        "the edited file is written back as it was read"
+    );
+}
+
+/// The text of a state file of `name` on Himmelblau after `tells` tells and
+/// one more ask (a batch pending), as a JSON tree.
+fn state_tree(name: &str, tells: usize) -> Value {
+    let p = Himmelblau::new();
+    let config = RunConfig {
+        algorithm: name.parse().unwrap(),
+        ..RunConfig::default()
+    };
+    let mut s = config.new_session(p.bounds().clone()).unwrap();
+    for _ in 0..tells {
+        let batch = s.ask().unwrap();
+        s.tell(&batch.iter().map(|x| p.evaluate(x)).collect::<Vec<_>>())
+            .unwrap();
+    }
+    s.ask().unwrap();
+    let text = StateFile::new(config, p.bounds().clone(), s)
+        .to_text()
+        .unwrap();
+    serde_json::from_str(&text).unwrap()
+}
+
+/// The error of reading `bytes` as the state file `origin`; it must name the
+/// file and contain `needle`.
+fn refused(bytes: &[u8], origin: &str, needle: &str) {
+    let e = StateFile::from_text(bytes, origin)
+        .map(|_| ())
+        .expect_err(&format!("{origin} was read"));
+    let msg = e.to_string();
+    assert!(
+        msg.contains(origin),
+        "{origin}: the error does not name the file: {msg}"
+    );
+    assert!(msg.contains(needle), "{origin}: {msg}");
+}
+
+fn edited(tree: &Value, edit: impl FnOnce(&mut Value)) -> Vec<u8> {
+    let mut t = tree.clone();
+    edit(&mut t);
+    serde_json::to_vec_pretty(&t).unwrap()
+}
+
+#[test]
+fn foreign_files_are_refused_and_named() {
+    for (bytes, origin, needle) in [
+        (&b""[..], "empty.json", "not valid JSON"),
+        (&b"\xff\xfe"[..], "utf16.json", "not UTF-8"),
+        (&b"[1, 2]"[..], "array.json", "not a JSON object"),
+        (&b"3"[..], "number.json", "not a JSON object"),
+        (
+            &br#"{"a": 1}"#[..],
+            "other.json",
+            "not an infimix state file",
+        ),
+        (
+            &br#"{"format": "infimix-state"}"#[..],
+            "noversion.json",
+            "version",
+        ),
+    ] {
+        refused(bytes, origin, needle);
+    }
+    let tree = state_tree("reps", 1);
+    refused(
+        &edited(&tree, |t| t["version"] = json!(99)),
+        "v99.json",
+        "version 99",
+    );
+    let text = serde_json::to_vec_pretty(&tree).unwrap();
+    for cut in [1, text.len() / 3, text.len() / 2, text.len() - 2] {
+        refused(
+            &text[..cut],
+            &format!("truncated-{cut}.json"),
+            "not valid JSON",
+        );
+    }
+    refused(
+        &edited(&tree, |t| t["session"]["evaluations"] = json!(-1)),
+        "negative.json",
+        "damaged",
+    );
+}
+
+/// Damage that only the checks of the saved forms can catch (the JSON is
+/// well formed and of the right types) is an error, never a panic.
+#[test]
+fn damaged_files_are_refused_without_panicking() {
+    let reps = state_tree("reps", 1);
+    let dp = state_tree("dp-reps", 0);
+    let dp2 = state_tree("dp-reps", 3);
+    let hi = state_tree("hireps:3", 1);
+    let thesis = state_tree("dp-reps-thesis", 1);
+    let cases: Vec<(Vec<u8>, &str, &str)> = vec![
+        // A part of the pending batch pointing outside its points.
+        (
+            edited(&dp, |t| {
+                let parts = &mut t["session"]["algorithm"]["dp-reps"]["pending"]["parts"];
+                parts[0]["explore"]["len"] = json!(201);
+            }),
+            "part-outside.json",
+            "outside its points",
+        ),
+        (
+            edited(&dp, |t| {
+                let parts = &mut t["session"]["algorithm"]["dp-reps"]["pending"]["parts"];
+                parts[0]["explore"]["start"] = json!(usize::MAX);
+            }),
+            "part-overflow.json",
+            "outside its points",
+        ),
+        // A sub-policy that does not exist.
+        (
+            edited(&dp, |t| {
+                let parts = &mut t["session"]["algorithm"]["dp-reps"]["pending"]["parts"];
+                parts[0] = json!({"sub_policy": {"index": 3, "start": 0, "len": 200}});
+            }),
+            "no-sub-policy.json",
+            "does not exist",
+        ),
+        (
+            edited(&dp2, |t| {
+                let a = &mut t["session"]["algorithm"]["dp-reps"];
+                a["sub_policies"] = json!([]);
+            }),
+            "sub-policies-gone.json",
+            "does not exist",
+        ),
+        (
+            edited(&hi, |t| {
+                t["session"]["algorithm"]["hireps"]["pending"]["labels"][0] = json!(3);
+            }),
+            "no-option.json",
+            "labels",
+        ),
+        (
+            edited(&thesis, |t| {
+                t["session"]["algorithm"]["dp-reps-thesis"]["pending"]["labels"][0] = json!(999);
+            }),
+            "no-component.json",
+            "labels",
+        ),
+        // A Gaussian factor with a zero on its diagonal.
+        (
+            edited(&reps, |t| {
+                t["session"]["algorithm"]["reps"]["distribution"]["factor"][3] = json!(0.0);
+            }),
+            "zero-diagonal.json",
+            "diagonal",
+        ),
+        (
+            edited(&hi, |t| {
+                t["session"]["algorithm"]["hireps"]["options"][1]["distribution"]["factor"][0] =
+                    json!(0.0);
+            }),
+            "zero-diagonal-option.json",
+            "diagonal",
+        ),
+        (
+            edited(&thesis, |t| {
+                let m = &mut t["session"]["algorithm"]["dp-reps-thesis"]["mixture"];
+                m["cholesky"][0][0][0] = json!(0.0);
+            }),
+            "zero-diagonal-mixture.json",
+            "diagonal",
+        ),
+        // Points of the wrong dimension.
+        (
+            edited(&reps, |t| {
+                t["session"]["algorithm"]["reps"]["pending"][4] = json!([0.1, 0.2, 0.3]);
+            }),
+            "3d-point.json",
+            "point 4 has 3 values, not 2",
+        ),
+        (
+            edited(&reps, |t| {
+                t["session"]["archive"][0]["x"] = json!([0.1]);
+            }),
+            "1d-archive.json",
+            "has 1 values, not 2",
+        ),
+        (
+            edited(&dp2, |t| {
+                let a = &mut t["session"]["algorithm"]["dp-reps"];
+                a["sub_policies"][0]["best_x"] = json!([0.1, 0.2, 0.3]);
+            }),
+            "3d-best.json",
+            "has 3 values, not 2",
+        ),
+        (
+            edited(&reps, |t| {
+                t["session"]["algorithm"]["reps"]["distribution"]["mean"] = json!([0.0]);
+            }),
+            "1d-mean.json",
+            "dimension",
+        ),
+        (
+            edited(&thesis, |t| {
+                let m = &mut t["session"]["algorithm"]["dp-reps-thesis"]["mixture"];
+                m["means"][0] = json!([0.0, 0.0, 0.0]);
+            }),
+            "3d-mixture-mean.json",
+            "damaged",
+        ),
+        // An algorithm's own box inverted (the state file's box is fine).
+        (
+            edited(&dp2, |t| {
+                t["session"]["algorithm"]["dp-reps"]["bounds"]["lower"][0] = json!(1e6);
+            }),
+            "inverted-box.json",
+            "bound 0 is empty",
+        ),
+        (
+            edited(&thesis, |t| {
+                t["session"]["algorithm"]["dp-reps-thesis"]["bounds"]["upper"][1] = json!(-1e300);
+            }),
+            "inverted-box-thesis.json",
+            "bound 1 is empty",
+        ),
+        // Counts no run reaches (counting on from them would overflow).
+        (
+            edited(&reps, |t| {
+                t["session"]["algorithm"]["reps"]["evaluations"] = json!(usize::MAX);
+            }),
+            "evaluations-max.json",
+            "the algorithm's evaluations",
+        ),
+        (
+            edited(&hi, |t| {
+                t["session"]["algorithm"]["hireps"]["iteration"] = json!(usize::MAX);
+            }),
+            "iteration-max.json",
+            "the algorithm's iterations",
+        ),
+        (
+            edited(&dp2, |t| {
+                t["session"]["algorithm"]["dp-reps"]["explorations"] = json!(usize::MAX);
+            }),
+            "explorations-max.json",
+            "explorations",
+        ),
+        // More points pending than the algorithm's batch.
+        (
+            edited(&reps, |t| t["session"]["pending"] = json!(21)),
+            "pending.json",
+            "pending",
+        ),
+    ];
+    for (bytes, origin, needle) in &cases {
+        refused(bytes, origin, needle);
     }
 }
