@@ -137,13 +137,13 @@ impl OptionsParams {
                 )));
             }
         }
-        if let Some(s) = &self.std {
-            if s.len() != d {
-                return Err(Error::param(format!(
-                    "{algo}: options.std has {} values but the problem has {d} dimensions",
-                    s.len()
-                )));
-            }
+        if let Some(s) = &self.std
+            && s.len() != d
+        {
+            return Err(Error::param(format!(
+                "{algo}: options.std has {} values but the problem has {d} dimensions",
+                s.len()
+            )));
         }
         if let Some(m) = &self.means {
             if m.len() != k {
