@@ -22,12 +22,12 @@
 //! algorithms' in-memory layout: renaming a private field changes no file.
 //! A saved form holds what a run cannot recompute from its hyperparameters and
 //! its box (derived values are recomputed when it is read), and reading it
-//! back checks every size and index, so that a damaged or hand-edited file is
-//! an error, never a panic or an inconsistent run. Every finite f64 is
-//! written with the shortest representation that reads back to the same bits
-//! (serde_json's `float_roundtrip`), so a restored run continues bit for bit;
-//! the few values that may be infinite or NaN are written as strings
-//! ([`float`]).
+//! back checks every size, index, box and count, so that a damaged or
+//! hand-edited file is an error, never a panic or an inconsistent run. Every
+//! finite f64 is written with the shortest representation that reads back to
+//! the same bits (serde_json's `float_roundtrip`), so a restored run continues
+//! bit for bit; the few values that may be infinite or NaN are written as
+//! strings ([`float`]).
 //!
 //! # Versions
 //!
