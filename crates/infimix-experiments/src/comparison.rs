@@ -144,16 +144,21 @@ fn himmelblau_run(algo: &str, seed: u64, budget: usize) -> Result<HimmelblauRun>
     let a = Algorithm::by_name(algo, p.bounds().clone(), seed)?;
     let mut trace = vec![(0usize, 0usize)];
     let mut at = None;
-    let session = drive(a, &p, options(budget, true), &mut |s: &Session, _: &TellOutcome| {
-        let f = himmelblau_found(&p, &optima, &s.solutions());
-        if trace.last().is_some_and(|&(_, g)| g != f) {
-            trace.push((s.evaluations(), f));
-        }
-        if at.is_none() && f == optima.len() {
-            at = Some(s.evaluations());
-        }
-        Ok(ControlFlow::Continue(()))
-    })
+    let session = drive(
+        a,
+        &p,
+        options(budget, true),
+        &mut |s: &Session, _: &TellOutcome| {
+            let f = himmelblau_found(&p, &optima, &s.solutions());
+            if trace.last().is_some_and(|&(_, g)| g != f) {
+                trace.push((s.evaluations(), f));
+            }
+            if at.is_none() && f == optima.len() {
+                at = Some(s.evaluations());
+            }
+            Ok(ControlFlow::Continue(()))
+        },
+    )
     .with_context(|| format!("{algo} on himmelblau, seed {seed}"))?;
     Ok(HimmelblauRun {
         algorithm: algo.to_string(),

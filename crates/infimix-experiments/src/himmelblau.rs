@@ -16,8 +16,8 @@ use infimix_io::figures::{self as plot, Band, Panel, TraceFigure, colour};
 use infimix_io::report::Report;
 use infimix_io::write;
 use serde::{Deserialize, Serialize};
-use std::ops::ControlFlow;
 use std::fmt::Write as _;
+use std::ops::ControlFlow;
 use std::path::PathBuf;
 
 /// Arguments of `infimix experiment himmelblau-thesis`.
@@ -93,7 +93,11 @@ fn thesis_run(args: &ThesisArgs, alpha_0: f64, seed: u64) -> Result<ThesisRun> {
     let session = drive(a, &p, options, &mut infimix::search::session::Unobserved)?;
     Ok(ThesisRun {
         mean_reward: session.trace().iter().map(|d| d.mean_reward).collect(),
-        components: session.trace().iter().map(|d| d.components as f64).collect(),
+        components: session
+            .trace()
+            .iter()
+            .map(|d| d.components as f64)
+            .collect(),
         solutions: session.solutions(),
     })
 }
@@ -453,12 +457,19 @@ fn dp_run(p: &dyn Problem, seed: u64, budget: usize) -> Result<DpRun> {
         ..RunOptions::budget(budget)
     };
     let mut at = None;
-    let session = drive(a, p, options, &mut |s: &infimix::search::session::Session<_>, _: &TellOutcome| {
-        if at.is_none() && optima_reached(&optima, &s.solutions(), 0.1, best - 1e-4) == optima.len() {
-            at = Some(s.evaluations());
-        }
-        Ok(ControlFlow::Continue(()))
-    })?;
+    let session = drive(
+        a,
+        p,
+        options,
+        &mut |s: &infimix::search::session::Session<_>, _: &TellOutcome| {
+            if at.is_none()
+                && optima_reached(&optima, &s.solutions(), 0.1, best - 1e-4) == optima.len()
+            {
+                at = Some(s.evaluations());
+            }
+            Ok(ControlFlow::Continue(()))
+        },
+    )?;
     let sols = session.solutions();
     let mut duplicates = 0;
     for o in &optima {

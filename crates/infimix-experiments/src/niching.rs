@@ -369,7 +369,12 @@ fn command_line(args: &Args) -> String {
     )
 }
 
-fn score_run(p: &Cec2013, params: &AlgorithmParams, seed: u64, run_index: usize) -> Result<RunScore> {
+fn score_run(
+    p: &Cec2013,
+    params: &AlgorithmParams,
+    seed: u64,
+    run_index: usize,
+) -> Result<RunScore> {
     use infimix::problems::Problem;
     let t = std::time::Instant::now();
     let a = params.build(p.bounds().clone(), seed)?;

@@ -429,10 +429,11 @@ pub fn run(args: &Args, reporter: &dyn Reporter) -> Result<()> {
                 .iter()
                 .filter(|r| r.task == *name && r.algorithm == *algo)
                 .collect();
-            let evals = crate::median(mine.iter().map(|r| r.evaluations as f64).collect()).unwrap_or(0.0);
+            let evals =
+                crate::median(mine.iter().map(|r| r.evaluations as f64).collect()).unwrap_or(0.0);
             let secs = crate::median(mine.iter().map(|r| r.seconds).collect()).unwrap_or(0.0);
-            let nsol =
-                crate::median(mine.iter().map(|r| r.solutions.len() as f64).collect()).unwrap_or(0.0);
+            let nsol = crate::median(mine.iter().map(|r| r.solutions.len() as f64).collect())
+                .unwrap_or(0.0);
             let npoor = crate::median(mine.iter().map(|r| r.poor as f64).collect()).unwrap_or(0.0);
             if task.scored() {
                 let all = mine.iter().filter(|r| r.found.iter().all(|f| *f)).count();

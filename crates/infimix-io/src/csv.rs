@@ -1,8 +1,8 @@
 //! CSV files: points and weights read with line-numbered errors, rewards read
 //! one per line, points and labels written (atomically, [`crate::write`]).
 
-use anyhow::{Context as _, Result, anyhow, bail};
 use crate::write::write_bytes;
+use anyhow::{Context as _, Result, anyhow, bail};
 use std::path::Path;
 
 /// Points read from a CSV file: n rows of d numbers.

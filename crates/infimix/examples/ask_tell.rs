@@ -18,7 +18,10 @@ fn main() -> infimix::Result<()> {
     let bounds = Bounds::cube(2, -3.0, 3.0)?;
     // The algorithm by name, as `--algo` and run files name it.
     let algorithm: AlgorithmParams = "dp-reps".parse()?;
-    let mut session = Session::new(algorithm.build(bounds.clone(), 7)?, RunOptions::budget(20_000))?;
+    let mut session = Session::new(
+        algorithm.build(bounds.clone(), 7)?,
+        RunOptions::budget(20_000),
+    )?;
     let config = RunConfig {
         algorithm,
         seed: 7,
@@ -34,18 +37,24 @@ fn main() -> infimix::Result<()> {
         session.tell(&rewards)?;
         if session.iterations() == 5 {
             // What `infimix init/ask/tell` and checkpoints write.
-            saved = Some(StateFile::new(config.clone(), bounds.clone(), session.clone()).to_text()?);
+            saved =
+                Some(StateFile::new(config.clone(), bounds.clone(), session.clone()).to_text()?);
         }
     }
     // The saved run, restored and continued, ends where the run ended.
-    let mut restored = StateFile::from_text(saved.unwrap_or_default().as_bytes(), "the saved run")?.session;
-    restored.run(&mut |xs: &[Vec<f64>]| Ok(xs.iter().map(|x| reward(x)).collect()), &mut |_: &Session, _: &TellOutcome| {
-        Ok(std::ops::ControlFlow::Continue(()))
-    })?;
+    let mut restored =
+        StateFile::from_text(saved.unwrap_or_default().as_bytes(), "the saved run")?.session;
+    restored.run(
+        &mut |xs: &[Vec<f64>]| Ok(xs.iter().map(|x| reward(x)).collect()),
+        &mut |_: &Session, _: &TellOutcome| Ok(std::ops::ControlFlow::Continue(())),
+    )?;
     assert_eq!(restored.result("two peaks"), session.result("two peaks"));
     println!("{} evaluations; solutions:", session.evaluations());
     for s in session.solutions() {
-        println!("x = ({:>8.5}, {:>8.5})  reward = {:.6}", s.x[0], s.x[1], s.reward);
+        println!(
+            "x = ({:>8.5}, {:>8.5})  reward = {:.6}",
+            s.x[0], s.x[1], s.reward
+        );
     }
     Ok(())
 }

@@ -23,7 +23,10 @@ fn main() -> infimix::Result<()> {
         StopReason::describe_all(&result.stop_reasons)
     );
     for s in &result.solutions {
-        println!("x = ({:>9.6}, {:>9.6})  f = {:.2e}", s.x[0], s.x[1], -s.reward);
+        println!(
+            "x = ({:>9.6}, {:>9.6})  f = {:.2e}",
+            s.x[0], s.x[1], -s.reward
+        );
     }
     Ok(())
 }

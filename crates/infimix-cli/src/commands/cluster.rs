@@ -3,9 +3,6 @@
 
 use super::Context;
 use crate::fit::run_chain;
-use infimix_io::csv::{self as io, Points};
-use infimix_io::write;
-use infimix_io::figures::{self as plot, ClusterScatter, Ellipse};
 use crate::progress;
 use anyhow::{Context as _, Result, bail};
 use clap::{Parser, ValueEnum};
@@ -15,6 +12,9 @@ use infimix::dpmm::gibbs::{Estimate, GibbsParams, GibbsSampler, Init, Variant};
 use infimix::dpmm::mixture::Mixture;
 use infimix::dpmm::vi::{ViParams, fit_vi};
 use infimix::niw::NiwPrior;
+use infimix_io::csv::{self as io, Points};
+use infimix_io::figures::{self as plot, ClusterScatter, Ellipse};
+use infimix_io::write;
 use rand::SeedableRng;
 use rand::rngs::ChaCha8Rng;
 use serde::Serialize;

@@ -1,10 +1,10 @@
 //! `infimix eval`: evaluate a built-in problem at given points.
 
 use super::Context;
-use infimix_io::csv as io;
 use anyhow::{Context as _, Result, bail};
 use clap::Parser;
 use infimix::problems::registry::{PROBLEM_NAMES, by_name};
+use infimix_io::csv as io;
 use std::io::Write;
 use std::path::PathBuf;
 

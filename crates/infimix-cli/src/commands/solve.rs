@@ -236,8 +236,13 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
         }
         Ok(ControlFlow::Continue(()))
     };
-    pool.install(|| session.run(&mut ProblemEvaluator::parallel(problem.as_ref()), &mut observer))
-        .with_context(|| format!("running {algo_name} on {problem_name}"))?;
+    pool.install(|| {
+        session.run(
+            &mut ProblemEvaluator::parallel(problem.as_ref()),
+            &mut observer,
+        )
+    })
+    .with_context(|| format!("running {algo_name} on {problem_name}"))?;
     bar.finish_and_clear();
     let result = &session.result(&problem.name());
     let components = session.algorithm().components();
@@ -353,7 +358,12 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
 /// Opens the checkpoint of a run: continues it with `--resume` (after checking
 /// it belongs to this run), starts a new one otherwise (refusing to replace an
 /// existing file without `--resume`).
-fn open_checkpoint(path: &Path, resume: bool, config: &RunConfig, bounds: &infimix::problems::Bounds) -> Result<Session> {
+fn open_checkpoint(
+    path: &Path,
+    resume: bool,
+    config: &RunConfig,
+    bounds: &infimix::problems::Bounds,
+) -> Result<Session> {
     if path.exists() {
         if !resume {
             bail!(
@@ -406,10 +416,7 @@ fn write_report(
         ("budget", run.budget.to_string()),
         ("evaluations", run.evaluations.to_string()),
         ("iterations", run.iterations.to_string()),
-        (
-            "stopped",
-            StopReason::describe_all(&run.stop_reasons),
-        ),
+        ("stopped", StopReason::describe_all(&run.stop_reasons)),
         ("wall time", format!("{seconds:.2} s")),
     ]);
     r.heading("Solutions");

@@ -148,7 +148,12 @@ pub fn count_global_optima(
 /// reached when some solution lies closer than `radius` to it with a reward of
 /// at least `min_reward` (the rewards are the solutions' own: pass re-evaluated
 /// ones where an algorithm reports estimates).
-pub fn optima_reached(optima: &[Vec<f64>], solutions: &[Solution], radius: f64, min_reward: f64) -> usize {
+pub fn optima_reached(
+    optima: &[Vec<f64>],
+    solutions: &[Solution],
+    radius: f64,
+    min_reward: f64,
+) -> usize {
     optima
         .iter()
         .filter(|o| {

@@ -22,12 +22,12 @@
 //! algorithms' in-memory layout: renaming a private field changes no file.
 //! A saved form holds what a run cannot recompute from its hyperparameters and
 //! its box (derived values are recomputed when it is read), and reading it
-//! back checks every size and index, so that a damaged or hand-edited file is
-//! an error, never a panic or an inconsistent run. Every finite f64 is
-//! written with the shortest representation that reads back to the same bits
-//! (serde_json's `float_roundtrip`), so a restored run continues bit for bit;
-//! the few values that may be infinite or NaN are written as strings
-//! ([`crate::saved::float`]).
+//! back checks every size, index, box and count, so that a damaged or
+//! hand-edited file is an error, never a panic or an inconsistent run. Every
+//! finite f64 is written with the shortest representation that reads back to
+//! the same bits (serde_json's `float_roundtrip`), so a restored run continues
+//! bit for bit; the few values that may be infinite or NaN are written as
+//! strings ([`crate::saved::float`]).
 //!
 //! # Versions
 //!
@@ -41,6 +41,8 @@ pub mod v1;
 
 use crate::error::{Error, Result};
 use crate::problems::Bounds;
+use crate::saved::float::Float;
+use crate::saved::{check_count, check_points};
 use crate::search::algorithms::dp_reps::DpRepsSaved;
 use crate::search::algorithms::dp_reps_thesis::DpRepsThesisSaved;
 use crate::search::algorithms::hireps::HiRepsParams;
@@ -51,8 +53,6 @@ use crate::search::ask_tell::{AskTell, IterationDiagnostics, StopReason};
 use crate::search::config::RunConfig;
 use crate::search::registry::Algorithm;
 use crate::search::session::{Evaluated, RunOptions, Session};
-use crate::saved::float::Float;
-use crate::saved::check_points;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
@@ -253,7 +253,11 @@ impl From<&IterationDiagnostics> for DiagnosticsSaved {
             eta: d.eta.map(Float),
             kl: d.kl.map(Float),
             ess: d.ess.map(Float),
-            extra: d.extra.iter().map(|(k, v)| (k.clone(), Float(*v))).collect(),
+            extra: d
+                .extra
+                .iter()
+                .map(|(k, v)| (k.clone(), Float(*v)))
+                .collect(),
         }
     }
 }
@@ -314,15 +318,22 @@ impl From<&Session> for SessionSaved {
 }
 
 impl SessionSaved {
-    /// The session, checked: valid options, an archive of points of the
+    /// The session, checked: valid options, counts of iterations and
+    /// evaluations no run reaches refused, an archive of points of the
     /// algorithm's dimension within its size, a pending count no larger than
     /// the algorithm's batch.
     pub fn restore(self) -> Result<Session> {
         let algorithm = self.algorithm.restore()?;
+        check_count("the run's evaluations", self.evaluations)?;
+        check_count("the run's iterations", self.iterations)?;
+        check_count("the algorithm's evaluations", algorithm.evaluations())?;
+        check_count("the algorithm's iterations", algorithm.iteration())?;
         let mut s = Session::new(algorithm, self.options)?;
         let d = s.algorithm.dim();
         if self.archive.len() > s.options.archive_size {
-            return Err(Error::input("the archive holds more points than archive_size"));
+            return Err(Error::input(
+                "the archive holds more points than archive_size",
+            ));
         }
         check_points(
             "the archive",

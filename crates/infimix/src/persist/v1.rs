@@ -22,17 +22,37 @@ const RENAMED: &[(&str, &str, &str)] = &[
     ("dp-reps", "concentration", "mixture.concentration"),
     ("dp-reps", "min_particles", "mixture.min_particles"),
     ("dp-reps", "std_tolerance", "convergence.std_tolerance"),
-    ("dp-reps", "reward_tolerance", "convergence.reward_tolerance"),
+    (
+        "dp-reps",
+        "reward_tolerance",
+        "convergence.reward_tolerance",
+    ),
     ("dp-reps", "std_floor", "retirement.std_floor"),
     ("dp-reps", "stall_iterations", "retirement.stall_iterations"),
     ("dp-reps", "local_gap_ratio", "retirement.local_gap_ratio"),
     ("dp-reps", "max_components", "max_sub_policies"),
-    ("dp-reps", "neighbour_fraction", "exploration.neighbour_fraction"),
-    ("dp-reps", "difference_fraction", "exploration.difference_fraction"),
-    ("dp-reps", "hill_valley_references", "exploration.hill_valley_references"),
+    (
+        "dp-reps",
+        "neighbour_fraction",
+        "exploration.neighbour_fraction",
+    ),
+    (
+        "dp-reps",
+        "difference_fraction",
+        "exploration.difference_fraction",
+    ),
+    (
+        "dp-reps",
+        "hill_valley_references",
+        "exploration.hill_valley_references",
+    ),
     ("dp-reps", "explore_anchors", "exploration.anchors"),
     ("dp-reps", "explore_doublings", "exploration.doublings"),
-    ("dp-reps", "stop_after_empty_explorations", "exploration.stop_after_empty"),
+    (
+        "dp-reps",
+        "stop_after_empty_explorations",
+        "exploration.stop_after_empty",
+    ),
     ("reps", "initial_mean", "start.mean"),
     ("reps", "initial_std", "start.std"),
     ("reps", "std_tolerance", "convergence.std_tolerance"),
@@ -68,6 +88,102 @@ const REMOVED: &[(&str, &str, f64)] = &[
     ("dp-reps", "explore_prior_scale", 1.0),
 ];
 
+/// The defaults of version 1's flat hyperparameters (infimix 0.1.0 at commit
+/// 5cb6515), by their version-1 names. Version-1 hyperparameters were read with
+/// `#[serde(default)]`, so a key a file leaves out (files written before the key
+/// existed do) meant this value: [`upgrade`] writes it in before regrouping, so
+/// that a version-1 file keeps its meaning whatever version 2's defaults are,
+/// and a group of version 2 is never left half filled (`convergence` with a
+/// `std_tolerance` and no `reward_tolerance`, which version 2 cannot read).
+fn v1_defaults(algorithm: &str) -> Option<Value> {
+    let options = json!({
+        "options": 8,
+        "epsilon": 0.5,
+        "kappa": 0.9,
+        "samples_per_option": null,
+        "initial_means": null,
+        "initial_std": null,
+        "min_option_ess": null,
+        "std_tolerance": 1e-8,
+        "reward_tolerance": 0.0,
+        "ridge": 1e-10,
+        "max_resamples": 20,
+        "duplicate_radius": 1e-3,
+    });
+    Some(match algorithm {
+        "dp-reps" => json!({
+            "epsilon": 1.0,
+            "explore_epsilon": 1.5,
+            "explore_min_ess": 0.25,
+            "samples_per_component": null,
+            "explore_samples": null,
+            "gibbs_sweeps": 5,
+            "explore_sweeps": 30,
+            "explore_prior_scale": 1.0,
+            "concentration": {"gamma_prior": {"shape": 1.0, "rate": 1.0, "initial": 1.0}},
+            "min_particles": null,
+            "std_tolerance": 1e-4,
+            "reward_tolerance": 1e-6,
+            "std_floor": 1e-13,
+            "stall_iterations": 30,
+            "local_gap_ratio": 3.0,
+            "max_components": 64,
+            "duplicate_radius": 1e-3,
+            "report_tolerance": 1e-3,
+            "ridge": 1e-10,
+            "max_resamples": 20,
+            "taboo_fraction": 0.0,
+            "neighbour_fraction": 0.5,
+            "difference_fraction": 0.5,
+            "hill_valley_references": 3,
+            "explore_anchors": 8,
+            "explore_doublings": 5,
+            "stop_after_empty_explorations": 3,
+        }),
+        "reps" => json!({
+            "epsilon": 0.5,
+            "population": null,
+            "initial_mean": null,
+            "initial_std": null,
+            "std_tolerance": 1e-8,
+            "reward_tolerance": 0.0,
+            "ridge": 1e-10,
+            "max_resamples": 20,
+        }),
+        "hireps" => options,
+        "ladips" => {
+            let mut o = options;
+            o["gating_epsilon"] = json!(0.1);
+            o["gating_floor"] = json!(0.5);
+            o
+        }
+        "dp-reps-thesis" => json!({
+            "alpha_0": 10.0,
+            "epsilon": 0.1,
+            "samples": 500,
+            "sweeps": 150,
+            "iterations": 100,
+            "min_solution_weight": 0.05,
+            "max_resamples": 20,
+        }),
+        _ => return None,
+    })
+}
+
+/// Hyperparameters of version 2 that version 1 did not have, with the values
+/// version 1's code fixed them at, by their version-2 paths.
+fn v1_fixed(algorithm: &str) -> Vec<(String, Value)> {
+    match algorithm {
+        "dp-reps" => vec![
+            // Probes at 1/4, 1/2 and 3/4 of each hill-valley segment.
+            ("exploration.hill_valley_probes".into(), json!(3)),
+            // The jitter of a difference proposal, as a fraction of its step.
+            ("exploration.difference_jitter".into(), json!(0.05)),
+        ],
+        _ => Vec::new(),
+    }
+}
+
 /// Where the version-1 hyperparameter `key` of `algorithm` is now, if it moved.
 pub fn renamed(algorithm: &str, key: &str) -> Option<&'static str> {
     RENAMED
@@ -82,11 +198,13 @@ fn bad(what: &str) -> String {
 }
 
 fn object<'a>(v: &'a mut Value, what: &str) -> Result<&'a mut Map<String, Value>, String> {
-    v.as_object_mut().ok_or_else(|| bad(&format!("{what} is not an object")))
+    v.as_object_mut()
+        .ok_or_else(|| bad(&format!("{what} is not an object")))
 }
 
 fn take(m: &mut Map<String, Value>, key: &str) -> Result<Value, String> {
-    m.remove(key).ok_or_else(|| bad(&format!("'{key}' is missing")))
+    m.remove(key)
+        .ok_or_else(|| bad(&format!("'{key}' is missing")))
 }
 
 /// Rewrites a version-1 state file's tree as version 2 (see the module
@@ -95,7 +213,8 @@ pub fn upgrade(tree: &mut Value) -> Result<(), String> {
     let top = object(tree, "the file")?;
     top.insert("version".into(), json!(2));
     let config = object(
-        top.get_mut("config").ok_or_else(|| bad("'config' is missing"))?,
+        top.get_mut("config")
+            .ok_or_else(|| bad("'config' is missing"))?,
         "config",
     )?;
     if let Some(a) = config.get_mut("algorithm") {
@@ -112,11 +231,14 @@ pub fn upgrade(tree: &mut Value) -> Result<(), String> {
         a.insert("name".into(), json!(name));
     }
     let session = object(
-        top.get_mut("session").ok_or_else(|| bad("'session' is missing"))?,
+        top.get_mut("session")
+            .ok_or_else(|| bad("'session' is missing"))?,
         "session",
     )?;
     let options = object(
-        session.get_mut("options").ok_or_else(|| bad("'options' is missing"))?,
+        session
+            .get_mut("options")
+            .ok_or_else(|| bad("'options' is missing"))?,
         "session.options",
     )?;
     options.remove("parallel");
@@ -129,7 +251,9 @@ pub fn upgrade(tree: &mut Value) -> Result<(), String> {
         json!(if partial { "truncate" } else { "skip" }),
     );
     let algorithm = object(
-        session.get_mut("algorithm").ok_or_else(|| bad("'algorithm' is missing"))?,
+        session
+            .get_mut("algorithm")
+            .ok_or_else(|| bad("'algorithm' is missing"))?,
         "session.algorithm",
     )?;
     let (name, state) = algorithm
@@ -149,9 +273,14 @@ pub fn upgrade(tree: &mut Value) -> Result<(), String> {
 }
 
 /// Version-1 flat hyperparameters (without `name`) as version-2 groups.
-fn regroup(algorithm: &str, flat: Map<String, Value>) -> Result<Map<String, Value>, String> {
+fn regroup(algorithm: &str, mut flat: Map<String, Value>) -> Result<Map<String, Value>, String> {
+    if let Some(Value::Object(defaults)) = v1_defaults(algorithm) {
+        for (k, v) in defaults {
+            flat.entry(k).or_insert(v);
+        }
+    }
     let mut out = Map::new();
-    for (k, v) in flat {
+    for (k, v) in flat.into_iter().chain(v1_fixed(algorithm)) {
         if k == "seed" {
             continue;
         }
@@ -182,7 +311,10 @@ fn regroup(algorithm: &str, flat: Map<String, Value>) -> Result<Map<String, Valu
 }
 
 /// The seed of version-1 hyperparameters, and the hyperparameters regrouped.
-fn params_and_seed(algorithm: &str, old: &mut Map<String, Value>) -> Result<(Value, Value), String> {
+fn params_and_seed(
+    algorithm: &str,
+    old: &mut Map<String, Value>,
+) -> Result<(Value, Value), String> {
     let mut params = take(old, "params")?;
     let p = object(&mut params, "params")?;
     let seed = p.remove("seed").unwrap_or(json!(0));

@@ -7,6 +7,22 @@ pub mod float;
 
 use crate::error::{Error, Result};
 
+/// The largest count of iterations or evaluations a state file may hold:
+/// `2^53`, far more than any run makes, and small enough that counting on
+/// cannot overflow (a hand-edited count of `2^64 - 1` would make the next
+/// `tell` overflow) and that every count is exact as an f64.
+pub const MAX_COUNT: usize = 1 << 53;
+
+/// The error unless `n <= MAX_COUNT`; `what` names the count.
+pub fn check_count(what: &str, n: usize) -> Result<()> {
+    if n > MAX_COUNT {
+        return Err(Error::input(format!(
+            "{what} = {n} is more than any run makes (at most 2^53)"
+        )));
+    }
+    Ok(())
+}
+
 /// The error unless every point of `points` has `d` finite values; `what`
 /// names them.
 pub fn check_points(what: &str, points: &[Vec<f64>], d: usize) -> Result<()> {

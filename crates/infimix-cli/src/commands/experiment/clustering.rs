@@ -20,15 +20,15 @@ use crate::commands::cluster::{
     PriorKind, SamplerArgs, SamplerVariant, check_plot_extension, concentration, parse_gamma,
 };
 use crate::fit::run_chain;
-use infimix_io::csv::{self as io, Points};
-use infimix_io::write;
-use infimix_io::figures::{self as plot, Band, Panel, TraceFigure};
 use crate::progress;
-use infimix_io::report::Report;
 use anyhow::{Context as _, Result, bail};
 use infimix::dpmm::concentration::Concentration;
 use infimix::dpmm::gibbs::{Estimate, GibbsParams, GibbsSampler, Init, Variant};
 use infimix::metrics::clustering::ari;
+use infimix_io::csv::{self as io, Points};
+use infimix_io::figures::{self as plot, Band, Panel, TraceFigure};
+use infimix_io::report::Report;
+use infimix_io::write;
 use rand::SeedableRng;
 use rand::rngs::ChaCha8Rng;
 use rand::seq::SliceRandom;
@@ -464,7 +464,11 @@ pub fn run(ctx: &Context, problem: Problem, args: Args) -> Result<()> {
 
     let params = args.sampler.params(conc);
     params.validate()?;
-    let bar = progress::Bar(progress::bar(args.repeats as u64, problem.name(), ctx.quiet));
+    let bar = progress::Bar(progress::bar(
+        args.repeats as u64,
+        problem.name(),
+        ctx.quiet,
+    ));
     let stream = |s: u64| {
         let mut rng = ChaCha8Rng::seed_from_u64(args.seed);
         rng.set_stream(s);

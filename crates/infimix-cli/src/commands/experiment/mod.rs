@@ -48,4 +48,3 @@ pub fn run(ctx: &Context, exp: Experiment) -> anyhow::Result<()> {
         Experiment::RobotSkills(args) => robot_skills::run(&args, &bars),
     }
 }
-

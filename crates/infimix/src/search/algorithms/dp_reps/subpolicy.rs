@@ -3,8 +3,8 @@
 //! children it splits into or the one Gaussian it is updated to.
 
 use super::{DpReps, Events};
-use crate::dpmm::gibbs::{Estimate, GibbsParams, GibbsSampler, Init, run_chain};
 use crate::dpmm::gibbs::SplitMergeParams;
+use crate::dpmm::gibbs::{Estimate, GibbsParams, GibbsSampler, Init, run_chain};
 use crate::error::{Error, Result};
 use crate::linalg::forward_solve_sq_norm;
 use crate::niw::NiwPrior;
@@ -219,4 +219,3 @@ pub(super) fn mahalanobis2(g: &GaussianSearch, x: &[f64], scratch: &mut [f64]) -
     }
     g.chol().inv_quad_form_in_place(scratch)
 }
-

@@ -1,0 +1,97 @@
+//! Test problems and settings shared by the test files that `mod common;`
+//! them (each uses some of them).
+#![allow(dead_code)]
+
+use infimix::problems::{Bounds, Problem};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// -(x - c)^T A (x - c) with a fixed, well-conditioned A, on [-5, 5]^d; it
+/// counts its evaluations.
+pub struct Quadratic {
+    pub c: Vec<f64>,
+    a: Vec<f64>,
+    bounds: Bounds,
+    calls: AtomicUsize,
+}
+
+impl Quadratic {
+    pub fn new(d: usize) -> Self {
+        let c: Vec<f64> = (0..d).map(|i| 0.3 * i as f64 - 0.7).collect();
+        let mut a = vec![0.0; d * d];
+        for i in 0..d {
+            a[i * d + i] = 1.0 + i as f64;
+            if i + 1 < d {
+                a[i * d + i + 1] = 0.3;
+                a[(i + 1) * d + i] = 0.3;
+            }
+        }
+        Quadratic {
+            c,
+            a,
+            bounds: Bounds::cube(d, -5.0, 5.0).unwrap(),
+            calls: AtomicUsize::new(0),
+        }
+    }
+
+    /// The evaluations made since the last [`Quadratic::reset_calls`].
+    pub fn calls(&self) -> usize {
+        self.calls.load(Ordering::Relaxed)
+    }
+
+    pub fn reset_calls(&self) {
+        self.calls.store(0, Ordering::Relaxed);
+    }
+}
+
+impl Problem for Quadratic {
+    fn name(&self) -> String {
+        "quadratic".into()
+    }
+    fn dim(&self) -> usize {
+        self.c.len()
+    }
+    fn bounds(&self) -> &Bounds {
+        &self.bounds
+    }
+    fn evaluate(&self, x: &[f64]) -> f64 {
+        self.calls.fetch_add(1, Ordering::Relaxed);
+        let d = self.c.len();
+        let diff: Vec<f64> = x.iter().zip(&self.c).map(|(a, b)| a - b).collect();
+        let mut q = 0.0;
+        for i in 0..d {
+            for j in 0..d {
+                q += diff[i] * self.a[i * d + j] * diff[j];
+            }
+        }
+        -q
+    }
+}
+
+/// A budget for a short run of the registry name `name` on Himmelblau (seeds
+/// 5 and 6; quick in the debug test profile) that ends with a final batch that
+/// does not fit (a partial batch), just before the algorithm would stop.
+pub fn small_budget(name: &str) -> usize {
+    match name.split(':').next().unwrap() {
+        // 500 samples an iteration: three and a half.
+        "dp-reps-thesis" => 1_750,
+        // Explorations, hill-valley probes, sub-policies that split, retire
+        // and are archived, explorations that find nothing new (seed 5 stops
+        // at 3 373 evaluations).
+        "dp-reps" => 3_010,
+        // Past that: the preset goes on exploring (it stops at 5 381).
+        "dp-reps-hd" => 5_010,
+        // K = 3 options of 20 samples (seed 5 of hireps:3 converges at 1 740).
+        "hireps" => 1_730,
+        "ladips" => 2_030,
+        // 20 samples an iteration (seed 5 converges at 640).
+        _ => 630,
+    }
+}
+
+/// The registry names of every algorithm and preset, `:K` as `:3`.
+pub fn every_name() -> Vec<String> {
+    infimix::search::registry::ALGORITHMS
+        .iter()
+        .map(|a| a.form.replace(":K", ":3"))
+        .collect()
+}
