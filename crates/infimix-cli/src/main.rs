@@ -5,7 +5,6 @@
 //! experiments (`infimix-experiments`).
 
 mod commands;
-mod fit;
 mod progress;
 
 use clap::{Parser, Subcommand};

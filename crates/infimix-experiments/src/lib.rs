@@ -12,6 +12,8 @@
 //! Every run goes through the library's one run loop,
 //! [`infimix::search::session::Session`].
 
+pub mod args;
+pub mod clustering;
 pub mod comparison;
 pub mod demo;
 pub mod himmelblau;

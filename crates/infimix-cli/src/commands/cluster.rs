@@ -2,18 +2,17 @@
 //! of a CSV file; write labels, the fitted model and a figure.
 
 use super::Context;
-use crate::fit::run_chain;
 use crate::progress;
 use anyhow::{Context as _, Result, bail};
 use clap::{Parser, ValueEnum};
 use infimix::dpmm::concentration::Concentration;
-use infimix::dpmm::gibbs::SplitMergeParams;
-use infimix::dpmm::gibbs::{Estimate, GibbsParams, GibbsSampler, Init, Variant};
+use infimix::dpmm::gibbs::{Estimate, GibbsFitParams, GibbsParams, Init, fit_gibbs_observed};
 use infimix::dpmm::mixture::Mixture;
 use infimix::dpmm::vi::{ViParams, fit_vi};
 use infimix::niw::NiwPrior;
+use infimix_experiments::args::{PriorKind, SamplerArgs, concentration, parse_gamma};
 use infimix_io::csv::{self as io, Points};
-use infimix_io::figures::{self as plot, ClusterScatter, Ellipse};
+use infimix_io::figures as plot;
 use infimix_io::write;
 use rand::SeedableRng;
 use rand::rngs::ChaCha8Rng;
@@ -114,49 +113,6 @@ pub struct Args {
     pub tol: f64,
 }
 
-/// Options of the Gibbs sampler shared by the commands that run it.
-#[derive(Debug, Clone, clap::Args)]
-pub struct SamplerArgs {
-    /// Gibbs sampler: `collapsed` integrates the component parameters out (Neal 2000,
-    /// algorithm 3); `uncollapsed` samples them every sweep, as the thesis's
-    /// Algorithm 1 is written.
-    #[arg(long, value_enum, default_value_t = SamplerVariant::Collapsed)]
-    pub sampler: SamplerVariant,
-
-    /// Gibbs sampler: turn off the split-merge moves (Jain and Neal 2004) made after
-    /// every sweep (the thesis has none).
-    #[arg(long)]
-    pub no_split_merge: bool,
-}
-
-/// Which Gibbs sampler.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum SamplerVariant {
-    /// Component parameters integrated out.
-    Collapsed,
-    /// Component parameters sampled each sweep (thesis Algorithm 1).
-    Uncollapsed,
-}
-
-impl SamplerArgs {
-    /// The Gibbs settings with this concentration.
-    pub fn params(&self, concentration: Concentration) -> GibbsParams {
-        GibbsParams {
-            concentration,
-            variant: match self.sampler {
-                SamplerVariant::Collapsed => Variant::Collapsed,
-                SamplerVariant::Uncollapsed => Variant::Uncollapsed,
-            },
-            split_merge: if self.no_split_merge {
-                SplitMergeParams::disabled()
-            } else {
-                SplitMergeParams::default()
-            },
-            ..GibbsParams::default()
-        }
-    }
-}
-
 /// Inference method.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -165,33 +121,6 @@ pub enum Method {
     Gibbs,
     /// Truncated variational inference (Blei and Jordan 2006).
     Vi,
-}
-
-/// Which prior.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum PriorKind {
-    /// Set from the data (works on unscaled data).
-    Default,
-    /// NIW(0, 4.5, I, d + 1), thesis section 5.3.
-    Thesis,
-}
-
-impl PriorKind {
-    /// Builds the prior for these points.
-    pub fn build(self, data: &[f64], d: usize, weights: Option<&[f64]>) -> Result<NiwPrior> {
-        Ok(match self {
-            PriorKind::Default => NiwPrior::from_data(data, d, weights)?,
-            PriorKind::Thesis => NiwPrior::thesis(d)?,
-        })
-    }
-    /// Its name in files.
-    pub fn name(self) -> &'static str {
-        match self {
-            PriorKind::Default => "default",
-            PriorKind::Thesis => "thesis",
-        }
-    }
 }
 
 /// Which state of the chain.
@@ -210,41 +139,6 @@ impl From<EstimateArg> for Estimate {
             EstimateArg::Last => Estimate::Last,
         }
     }
-}
-
-/// Parses "a,b" into a Gamma(shape, rate) prior.
-pub fn parse_gamma(s: &str) -> std::result::Result<(f64, f64), String> {
-    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
-    let [a, b] = parts.as_slice() else {
-        return Err(format!(
-            "expected SHAPE,RATE (two numbers separated by a comma), got {s:?}"
-        ));
-    };
-    let parse = |v: &str, what: &str| -> std::result::Result<f64, String> {
-        let x: f64 = v
-            .parse()
-            .map_err(|_| format!("the {what} {v:?} is not a number"))?;
-        if !(x.is_finite() && x > 0.0) {
-            return Err(format!("the {what} must be a finite number > 0, got {v}"));
-        }
-        Ok(x)
-    };
-    Ok((parse(a, "shape")?, parse(b, "rate")?))
-}
-
-/// The concentration setting from --alpha / --alpha-prior.
-pub fn concentration(alpha: Option<f64>, alpha_prior: Option<(f64, f64)>) -> Result<Concentration> {
-    let c = match (alpha, alpha_prior) {
-        (Some(a), _) => Concentration::Fixed(a),
-        (None, Some((shape, rate))) => Concentration::GammaPrior {
-            shape,
-            rate,
-            initial: shape / rate,
-        },
-        (None, None) => Concentration::default(),
-    };
-    c.validate().context("--alpha / --alpha-prior")?;
-    Ok(c)
 }
 
 /// The prior as written in model files (Psi_0 as rows).
@@ -369,7 +263,7 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
         bail!("--sweeps must be at least 1");
     }
     if let Some(p) = &args.plot {
-        check_plot_extension(p)?;
+        plot::check_extension(p)?;
     }
     let points = io::read_points(&args.input)?;
     let weights = match &args.weights {
@@ -385,21 +279,18 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
     let mut rng = ChaCha8Rng::seed_from_u64(args.seed);
     let fit = match args.method {
         Method::Gibbs => {
-            let params = args.sampler.params(conc);
-            let mut sampler = GibbsSampler::new(
+            let params = GibbsFitParams {
+                sampler: args.sampler.params(conc),
+                init: Init::Sequential,
+                sweeps: args.sweeps,
+                estimate: args.estimate.into(),
+            };
+            let bar = progress::bar(args.sweeps as u64, "gibbs", ctx.quiet);
+            let r = fit_gibbs_observed(
                 prior,
                 &points.data,
                 weights.as_deref(),
-                params,
-                &Init::Sequential,
-                &mut rng,
-            )
-            .with_context(|| format!("cannot cluster {}", args.input.display()))?;
-            let bar = progress::bar(args.sweeps as u64, "gibbs", ctx.quiet);
-            let r = run_chain(
-                &mut sampler,
-                args.sweeps,
-                args.estimate.into(),
+                &params,
                 &mut rng,
                 |_, st| {
                     bar.set_message(format!("K = {}", st.clusters));
@@ -504,7 +395,10 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
                 Method::Vi => "VI",
             }
         );
-        draw_clusters(path, &points, &fit.labels, &fit.mixture, title, &[])?;
+        plot::save(
+            path,
+            &plot::cluster_scatter(&points, &fit.labels, &fit.mixture, title, &[]),
+        )?;
     }
     print_summary(&points, &fit.mixture, &fit.labels, &fit.progress);
     Ok(())
@@ -514,77 +408,6 @@ fn file_name(p: &Path) -> String {
     p.file_name().map_or_else(
         || p.display().to_string(),
         |f| f.to_string_lossy().into_owned(),
-    )
-}
-
-/// Fails early (before any work) on a figure path plotters cannot write.
-pub fn check_plot_extension(p: &Path) -> Result<()> {
-    let ok = p
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("png") || e.eq_ignore_ascii_case("svg"));
-    if !ok {
-        bail!(
-            "{}: figures are written as .png or .svg; use one of these extensions",
-            p.display()
-        );
-    }
-    Ok(())
-}
-
-/// Draws the points coloured by cluster with the components' 2-sigma ellipses;
-/// for d > 2 the first two coordinates (said in the title); d = 1 is drawn
-/// against the point index.
-pub fn draw_clusters(
-    path: &Path,
-    points: &Points,
-    labels: &[usize],
-    mixture: &Mixture,
-    mut title: String,
-    markers: &[[f64; 2]],
-) -> Result<()> {
-    let d = points.d;
-    let names = |j: usize| {
-        points
-            .header
-            .as_ref()
-            .and_then(|h| h.get(j).cloned())
-            .unwrap_or_else(|| format!("x{}", j + 1))
-    };
-    let (xy, ellipses, axis_names): (Vec<[f64; 2]>, Vec<Ellipse>, [String; 2]) = if d >= 2 {
-        if d > 2 {
-            title.push_str(&format!(" - first 2 of {d} coordinates"));
-        }
-        let xy = (0..points.n)
-            .map(|i| [points.point(i)[0], points.point(i)[1]])
-            .collect();
-        let el = mixture
-            .weights()
-            .iter()
-            .zip(mixture.means())
-            .zip(mixture.covariances())
-            .map(|((&w, m), c)| Ellipse {
-                weight: w,
-                mean: [m[0], m[1]],
-                cov: [c[(0, 0)], c[(0, 1)], c[(1, 0)], c[(1, 1)]],
-            })
-            .collect();
-        (xy, el, [names(0), names(1)])
-    } else {
-        title.push_str(" - 1-D data against point index");
-        let xy = (0..points.n).map(|i| [i as f64, points.data[i]]).collect();
-        (xy, Vec::new(), ["point index".to_string(), names(0)])
-    };
-    plot::save(
-        path,
-        &ClusterScatter {
-            title,
-            points: &xy,
-            labels,
-            ellipses: &ellipses,
-            markers,
-            minor_weight: 0.05,
-            axis_names,
-        },
     )
 }
 

@@ -127,10 +127,10 @@ impl Ellipse {
 pub struct ClusterScatter<'a> {
     pub title: String,
     /// The first two coordinates of each point.
-    pub points: &'a [[f64; 2]],
+    pub points: Vec<[f64; 2]>,
     /// Cluster of each point (index into `ellipses`).
     pub labels: &'a [usize],
-    pub ellipses: &'a [Ellipse],
+    pub ellipses: Vec<Ellipse>,
     /// Extra markers (e.g. the true means), drawn as black crosses.
     pub markers: &'a [[f64; 2]],
     pub minor_weight: f64,
@@ -147,7 +147,7 @@ impl Figure for ClusterScatter<'_> {
         let mut xs: Vec<f64> = self.points.iter().map(|p| p[0]).collect();
         let mut ys: Vec<f64> = self.points.iter().map(|p| p[1]).collect();
         let outlines: Vec<Vec<(f64, f64)>> = self.ellipses.iter().map(|e| e.outline(96)).collect();
-        for (o, e) in outlines.iter().zip(self.ellipses) {
+        for (o, e) in outlines.iter().zip(&self.ellipses) {
             if e.weight >= self.minor_weight {
                 xs.extend(o.iter().map(|p| p.0));
                 ys.extend(o.iter().map(|p| p.1));
@@ -186,7 +186,7 @@ impl Figure for ClusterScatter<'_> {
                 Circle::new((p[0], p[1]), 3, c.filled())
             }))
             .pr()?;
-        for (k, (o, e)) in outlines.iter().zip(self.ellipses).enumerate() {
+        for (k, (o, e)) in outlines.iter().zip(&self.ellipses).enumerate() {
             let major = e.weight >= self.minor_weight;
             let style = if major {
                 colour(k).stroke_width(2)
@@ -351,5 +351,72 @@ impl Figure for TraceFigure {
                 .pr()?;
         }
         Ok(())
+    }
+}
+
+/// Fails early (before any work) on a figure path plotters cannot write.
+pub fn check_extension(p: &Path) -> Result<()> {
+    let ok = p
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("png") || e.eq_ignore_ascii_case("svg"));
+    if !ok {
+        anyhow::bail!(
+            "{}: figures are written as .png or .svg; use one of these extensions",
+            p.display()
+        );
+    }
+    Ok(())
+}
+
+/// The points coloured by cluster with the components' 2-sigma ellipses; for
+/// d > 2 the first two coordinates (said in the title); d = 1 is drawn against
+/// the point index.
+pub fn cluster_scatter<'a>(
+    points: &crate::csv::Points,
+    labels: &'a [usize],
+    mixture: &infimix::dpmm::mixture::Mixture,
+    mut title: String,
+    markers: &'a [[f64; 2]],
+) -> ClusterScatter<'a> {
+    let d = points.d;
+    let names = |j: usize| {
+        points
+            .header
+            .as_ref()
+            .and_then(|h| h.get(j).cloned())
+            .unwrap_or_else(|| format!("x{}", j + 1))
+    };
+    let (xy, ellipses, axis_names): (Vec<[f64; 2]>, Vec<Ellipse>, [String; 2]) = if d >= 2 {
+        if d > 2 {
+            title.push_str(&format!(" - first 2 of {d} coordinates"));
+        }
+        let xy = (0..points.n)
+            .map(|i| [points.point(i)[0], points.point(i)[1]])
+            .collect();
+        let el = mixture
+            .weights()
+            .iter()
+            .zip(mixture.means())
+            .zip(mixture.covariances())
+            .map(|((&w, m), c)| Ellipse {
+                weight: w,
+                mean: [m[0], m[1]],
+                cov: [c[(0, 0)], c[(0, 1)], c[(1, 0)], c[(1, 1)]],
+            })
+            .collect();
+        (xy, el, [names(0), names(1)])
+    } else {
+        title.push_str(" - 1-D data against point index");
+        let xy = (0..points.n).map(|i| [i as f64, points.data[i]]).collect();
+        (xy, Vec::new(), ["point index".to_string(), names(0)])
+    };
+    ClusterScatter {
+        title,
+        points: xy,
+        labels,
+        ellipses,
+        markers,
+        minor_weight: 0.05,
+        axis_names,
     }
 }

@@ -1,11 +1,9 @@
 //! `infimix experiment <name>`: the experiments that reproduce the thesis
 //! (in the `infimix-experiments` crate).
 
-pub mod clustering;
-
 use super::Context;
 use clap::Subcommand;
-use infimix_experiments::{comparison, himmelblau, robot_skills};
+use infimix_experiments::{clustering, comparison, himmelblau, robot_skills};
 
 /// The experiments.
 #[derive(Debug, Subcommand)]
@@ -40,8 +38,8 @@ pub enum Experiment {
 pub fn run(ctx: &Context, exp: Experiment) -> anyhow::Result<()> {
     let bars = ctx.bars();
     match exp {
-        Experiment::Clustering2d(args) => clustering::run(ctx, clustering::Problem::TwoD, args),
-        Experiment::Clustering4d(args) => clustering::run(ctx, clustering::Problem::FourD, args),
+        Experiment::Clustering2d(args) => clustering::run(clustering::Problem::TwoD, &args, &bars),
+        Experiment::Clustering4d(args) => clustering::run(clustering::Problem::FourD, &args, &bars),
         Experiment::HimmelblauThesis(args) => himmelblau::run_thesis(&args, &bars),
         Experiment::Himmelblau(args) => himmelblau::run_dp(&args, &bars),
         Experiment::Comparison(args) => comparison::run(&args, &bars),

@@ -23,6 +23,8 @@ pub struct GibbsFit {
     pub trace: Vec<SweepStats>,
     /// The sweep whose state was chosen.
     pub chosen_sweep: usize,
+    /// ln p(z, x | alpha) of the chosen state.
+    pub log_joint: f64,
 }
 
 /// Which state of the chain [`fit_gibbs`] returns.
@@ -84,11 +86,25 @@ pub fn fit_gibbs<R: Rng + ?Sized>(
     params: &GibbsFitParams,
     rng: &mut R,
 ) -> Result<GibbsFit> {
+    fit_gibbs_observed(prior, data, weights, params, rng, |_, _| {})
+}
+
+/// [`fit_gibbs`], calling `on_sweep` with the sampler and the sweep's
+/// statistics after every sweep (for progress bars and traces); the same draws
+/// and the same result.
+pub fn fit_gibbs_observed<R: Rng + ?Sized>(
+    prior: NiwPrior,
+    data: &[f64],
+    weights: Option<&[f64]>,
+    params: &GibbsFitParams,
+    rng: &mut R,
+    on_sweep: impl FnMut(&GibbsSampler, &SweepStats),
+) -> Result<GibbsFit> {
     params.validate()?;
     let (sampler, init) = (params.sampler.clone(), &params.init);
     let mut s = GibbsSampler::new(prior, data, weights, sampler, init, rng)?;
     let keep = |s: &GibbsSampler| Ok((s.labels(), s.mixture()?, s.alpha()));
-    let run = run_chain(&mut s, params.sweeps, params.estimate, rng, keep, |_, _| {})?;
+    let run = run_chain(&mut s, params.sweeps, params.estimate, rng, keep, on_sweep)?;
     let (labels, mixture, alpha) = run.kept;
     Ok(GibbsFit {
         mixture,
@@ -96,6 +112,7 @@ pub fn fit_gibbs<R: Rng + ?Sized>(
         alpha,
         trace: run.trace,
         chosen_sweep: run.chosen_sweep,
+        log_joint: run.log_joint,
     })
 }
 

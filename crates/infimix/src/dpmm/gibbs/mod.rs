@@ -73,6 +73,8 @@ mod chain;
 mod params;
 mod sampler;
 
-pub use chain::{ChainRun, Estimate, GibbsFit, GibbsFitParams, fit_gibbs, run_chain};
+pub use chain::{
+    ChainRun, Estimate, GibbsFit, GibbsFitParams, fit_gibbs, fit_gibbs_observed, run_chain,
+};
 pub use params::{GibbsParams, Init, SplitMergeParams, Variant, Weighting};
 pub use sampler::{GibbsSampler, SplitMergeStats, SweepStats};

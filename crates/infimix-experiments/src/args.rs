@@ -1,0 +1,115 @@
+//! Command-line arguments that the `infimix` commands and the experiments
+//! share: how a Dirichlet-process mixture is fitted (the prior, the sampler,
+//! the concentration).
+
+use anyhow::{Context as _, Result};
+use clap::ValueEnum;
+use infimix::dpmm::concentration::Concentration;
+use infimix::dpmm::gibbs::{GibbsParams, SplitMergeParams, Variant};
+use infimix::niw::NiwPrior;
+use serde::Serialize;
+
+/// Options of the Gibbs sampler shared by the commands that run it.
+#[derive(Debug, Clone, clap::Args)]
+pub struct SamplerArgs {
+    /// Gibbs sampler: `collapsed` integrates the component parameters out (Neal 2000,
+    /// algorithm 3); `uncollapsed` samples them every sweep, as the thesis's
+    /// Algorithm 1 is written.
+    #[arg(long, value_enum, default_value_t = SamplerVariant::Collapsed)]
+    pub sampler: SamplerVariant,
+
+    /// Gibbs sampler: turn off the split-merge moves (Jain and Neal 2004) made after
+    /// every sweep (the thesis has none).
+    #[arg(long)]
+    pub no_split_merge: bool,
+}
+
+/// Which Gibbs sampler.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum SamplerVariant {
+    /// Component parameters integrated out.
+    Collapsed,
+    /// Component parameters sampled each sweep (thesis Algorithm 1).
+    Uncollapsed,
+}
+
+impl SamplerArgs {
+    /// The Gibbs settings with this concentration.
+    pub fn params(&self, concentration: Concentration) -> GibbsParams {
+        GibbsParams {
+            concentration,
+            variant: match self.sampler {
+                SamplerVariant::Collapsed => Variant::Collapsed,
+                SamplerVariant::Uncollapsed => Variant::Uncollapsed,
+            },
+            split_merge: if self.no_split_merge {
+                SplitMergeParams::disabled()
+            } else {
+                SplitMergeParams::default()
+            },
+            ..GibbsParams::default()
+        }
+    }
+}
+
+/// Which prior.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PriorKind {
+    /// Set from the data (works on unscaled data).
+    Default,
+    /// NIW(0, 4.5, I, d + 1), thesis section 5.3.
+    Thesis,
+}
+
+impl PriorKind {
+    /// Builds the prior for these points.
+    pub fn build(self, data: &[f64], d: usize, weights: Option<&[f64]>) -> Result<NiwPrior> {
+        Ok(match self {
+            PriorKind::Default => NiwPrior::from_data(data, d, weights)?,
+            PriorKind::Thesis => NiwPrior::thesis(d)?,
+        })
+    }
+    /// Its name in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            PriorKind::Default => "default",
+            PriorKind::Thesis => "thesis",
+        }
+    }
+}
+
+/// Parses "a,b" into a Gamma(shape, rate) prior.
+pub fn parse_gamma(s: &str) -> std::result::Result<(f64, f64), String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    let [a, b] = parts.as_slice() else {
+        return Err(format!(
+            "expected SHAPE,RATE (two numbers separated by a comma), got {s:?}"
+        ));
+    };
+    let parse = |v: &str, what: &str| -> std::result::Result<f64, String> {
+        let x: f64 = v
+            .parse()
+            .map_err(|_| format!("the {what} {v:?} is not a number"))?;
+        if !(x.is_finite() && x > 0.0) {
+            return Err(format!("the {what} must be a finite number > 0, got {v}"));
+        }
+        Ok(x)
+    };
+    Ok((parse(a, "shape")?, parse(b, "rate")?))
+}
+
+/// The concentration setting from --alpha / --alpha-prior.
+pub fn concentration(alpha: Option<f64>, alpha_prior: Option<(f64, f64)>) -> Result<Concentration> {
+    let c = match (alpha, alpha_prior) {
+        (Some(a), _) => Concentration::Fixed(a),
+        (None, Some((shape, rate))) => Concentration::GammaPrior {
+            shape,
+            rate,
+            initial: shape / rate,
+        },
+        (None, None) => Concentration::default(),
+    };
+    c.validate().context("--alpha / --alpha-prior")?;
+    Ok(c)
+}
