@@ -18,8 +18,8 @@ use infimix::dpmm::gibbs::{Estimate, GibbsFitParams, GibbsParams, Init, Variant,
 use infimix::dpmm::mixture::Mixture;
 use infimix::dpmm::vi::{ViParams, fit_vi};
 use infimix::niw::NiwPrior;
-use infimix::problems::Bounds;
 use infimix::persist::StateFile;
+use infimix::problems::Bounds;
 use infimix::search::ask_tell::AskTell;
 use infimix::search::config::{RunConfig, RunSpec};
 use infimix::search::session::Session;
@@ -553,7 +553,11 @@ impl AskTellRun {
     /// `infimix init` writes; `infimix status --state FILE` reads it), what
     /// pickling stores.
     fn to_bytes<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
-        let state = StateFile::new(self.config.clone(), self.bounds.clone(), self.session.clone());
+        let state = StateFile::new(
+            self.config.clone(),
+            self.bounds.clone(),
+            self.session.clone(),
+        );
         let text = guarded(py, || state.to_text())?;
         Ok(PyBytes::new(py, text.as_bytes()))
     }
