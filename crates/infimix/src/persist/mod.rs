@@ -52,7 +52,7 @@ use crate::search::algorithms::reps::RepsSaved;
 use crate::search::ask_tell::{AskTell, IterationDiagnostics, StopReason};
 use crate::search::config::RunConfig;
 use crate::search::registry::Algorithm;
-use crate::search::session::{Evaluated, RunOptions, Session};
+use crate::search::session::{Evaluated, Pending, RunOptions, Session};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
@@ -312,7 +312,7 @@ impl From<&Session> for SessionSaved {
             archive: s.archive.clone(),
             trace: s.trace.iter().map(DiagnosticsSaved::from).collect(),
             stop_reasons: s.stop_reasons.clone(),
-            pending: s.pending,
+            pending: s.pending(),
         }
     }
 }
@@ -340,21 +340,28 @@ impl SessionSaved {
             &self.archive.iter().map(|e| e.x.clone()).collect::<Vec<_>>(),
             d,
         )?;
-        if let Some(n) = self.pending {
-            let batch = s.algorithm.clone().ask()?;
-            if n == 0 || n > batch.len() {
-                return Err(Error::input(format!(
-                    "{n} points are pending but the algorithm's batch has {}",
-                    batch.len()
-                )));
+        // The pending points are the first n of the batch the algorithm holds.
+        let pending = match self.pending {
+            None => None,
+            Some(n) => {
+                let mut points = s.algorithm.clone().ask()?;
+                if n == 0 || n > points.len() {
+                    return Err(Error::input(format!(
+                        "{n} points are pending but the algorithm's batch has {}",
+                        points.len()
+                    )));
+                }
+                let partial = n < points.len();
+                points.truncate(n);
+                Some(Pending { points, partial })
             }
-        }
+        };
         s.evaluations = self.evaluations;
         s.iterations = self.iterations;
         s.archive = self.archive;
         s.trace = self.trace.into_iter().map(Into::into).collect();
         s.stop_reasons = self.stop_reasons;
-        s.pending = self.pending;
+        s.pending = pending;
         Ok(s)
     }
 }

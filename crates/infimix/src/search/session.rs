@@ -305,9 +305,19 @@ pub struct Session<A = Algorithm> {
     pub(crate) trace: Vec<IterationDiagnostics>,
     /// Why the run stopped; empty while it goes on.
     pub(crate) stop_reasons: Vec<StopReason>,
-    /// The number of points handed out by the last `ask` and not yet told:
-    /// the algorithm's whole batch, or its first `remaining` points.
-    pub(crate) pending: Option<usize>,
+    /// The points handed out by the last `ask` and not yet told: the
+    /// algorithm's whole batch, or its first `remaining` points.
+    pub(crate) pending: Option<Pending>,
+}
+
+/// A batch handed out and not yet told.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Pending {
+    /// The points, in the order they were handed out.
+    pub(crate) points: Vec<Vec<f64>>,
+    /// Whether they are only the first points of the algorithm's batch (the
+    /// budget's final batch): then they go to the archive only.
+    pub(crate) partial: bool,
 }
 
 impl<A: AskTell> Session<A> {
@@ -364,7 +374,7 @@ impl<A: AskTell> Session<A> {
     }
     /// The number of points asked and not yet told, if any.
     pub fn pending(&self) -> Option<usize> {
-        self.pending
+        self.pending.as_ref().map(|p| p.points.len())
     }
     /// The algorithm's current solutions.
     pub fn solutions(&self) -> Vec<Solution> {
@@ -390,25 +400,35 @@ impl<A: AskTell> Session<A> {
     /// The next points to evaluate; empty once the run has finished. Asking
     /// again before [`Session::tell`] returns the same points.
     pub fn ask(&mut self) -> Result<Vec<Vec<f64>>> {
-        if self.is_finished() {
-            return Ok(Vec::new());
+        Ok(self.next_batch()?.map(<[_]>::to_vec).unwrap_or_default())
+    }
+
+    /// The pending batch, asked of the algorithm if there is none; `None` once
+    /// the run has finished (see [`Session::ask`]).
+    fn next_batch(&mut self) -> Result<Option<&[Vec<f64>]>> {
+        if self.pending.is_none() && !self.is_finished() {
+            self.pending = self.draw_batch()?;
         }
+        Ok(self.pending.as_ref().map(|p| p.points.as_slice()))
+    }
+
+    /// The algorithm's next batch under the limits; `None` (and the stop
+    /// reasons set) when the run ends instead.
+    fn draw_batch(&mut self) -> Result<Option<Pending>> {
         let stop = self.limit_reasons();
         if !stop.is_empty() {
             self.stop_reasons = stop;
-            self.pending = None;
-            return Ok(Vec::new());
+            return Ok(None);
         }
         let d = self.algorithm.dim();
-        let mut batch = self.algorithm.ask()?;
-        if batch.is_empty() {
+        let mut points = self.algorithm.ask()?;
+        if points.is_empty() {
             // An algorithm that has nothing more to ask ends the run, with the
             // reasons it gives (even when the run does not stop on them).
             let reasons = self.algorithm.stop_reasons();
             if !reasons.is_empty() {
                 self.stop_reasons = reasons;
-                self.pending = None;
-                return Ok(Vec::new());
+                return Ok(None);
             }
             return Err(Error::numerical(format!(
                 "{} asked for an empty batch at iteration {}",
@@ -416,24 +436,23 @@ impl<A: AskTell> Session<A> {
                 self.iterations + 1
             )));
         }
-        if let Some(i) = batch.iter().position(|x| x.len() != d) {
+        if let Some(i) = points.iter().position(|x| x.len() != d) {
             return Err(Error::numerical(format!(
                 "{} asked for point {i} of dimension {} but the run has {d}",
                 self.algorithm.name(),
-                batch[i].len()
+                points[i].len()
             )));
         }
         let remaining = self.budget() - self.evaluations;
-        if batch.len() > remaining {
+        let partial = points.len() > remaining;
+        if partial {
             if self.options.final_batch == FinalBatch::Skip {
                 self.stop_reasons = vec![StopReason::Budget];
-                self.pending = None;
-                return Ok(Vec::new());
+                return Ok(None);
             }
-            batch.truncate(remaining);
+            points.truncate(remaining);
         }
-        self.pending = Some(batch.len());
-        Ok(batch)
+        Ok(Some(Pending { points, partial }))
     }
 
     /// The rewards (maximised) of the points of the last [`Session::ask`], in
@@ -447,28 +466,20 @@ impl<A: AskTell> Session<A> {
                 StopReason::describe_all(&self.stop_reasons)
             )));
         }
-        let Some(n) = self.pending else {
+        let Some(pending) = &self.pending else {
             return Err(Error::input(
                 "no batch is pending; ask for one before telling its rewards",
             ));
         };
+        let n = pending.points.len();
         check_rewards(rewards, n)?;
-        // The algorithm hands out the same batch until it is told.
-        let batch = self.algorithm.ask()?;
-        if batch.len() < n {
-            return Err(Error::numerical(format!(
-                "{} changed its pending batch from {n} to {} points",
-                self.algorithm.name(),
-                batch.len()
-            )));
-        }
-        let diag = if n == batch.len() {
-            Some(self.algorithm.tell(rewards)?)
-        } else {
+        let diag = if pending.partial {
             None
+        } else {
+            Some(self.algorithm.tell(rewards)?)
         };
         // From here on nothing fails: commit.
-        self.pending = None;
+        let batch = self.pending.take().map(|p| p.points).unwrap_or_default();
         for (i, (x, &r)) in batch.iter().zip(rewards).enumerate() {
             archive_insert(
                 &mut self.archive,
@@ -511,11 +522,11 @@ impl<A: AskTell> Session<A> {
     /// One iteration: asks, evaluates the batch with `objective`, checks the
     /// rewards and tells them. `None` once the run has finished.
     pub fn step(&mut self, objective: &mut dyn Evaluate) -> Result<Option<TellOutcome>> {
-        let batch = self.ask()?;
-        if batch.is_empty() {
+        let iteration = self.iterations + 1;
+        let Some(batch) = self.next_batch()? else {
             return Ok(None);
-        }
-        let rewards = objective.evaluate(&batch)?;
+        };
+        let rewards = objective.evaluate(batch)?;
         if rewards.len() != batch.len() {
             return Err(Error::input(format!(
                 "{} returned {} rewards for a batch of {} points",
@@ -530,7 +541,7 @@ impl<A: AskTell> Session<A> {
                  a reward must be a finite number",
                 objective.describe(),
                 describe_non_finite(rewards[i]),
-                self.iterations + 1,
+                iteration,
                 batch[i]
             )));
         }
