@@ -313,8 +313,8 @@ pub fn run(args: &Args, reporter: &dyn Reporter) -> Result<()> {
                 .with_context(|| format!("CEC 2013 problem {p}"))
         })
         .collect::<Result<_>>()?;
-    create_out(&args.out.join("figures"))?;
     let pool = thread_pool(args.threads)?;
+    create_out(&args.out.join("figures"))?;
     let started = std::time::Instant::now();
 
     // Himmelblau's runs, then CEC 2013's; a failed run is recorded as such.

@@ -160,6 +160,7 @@ pub fn run(args: &Args, reporter: &dyn Reporter) -> Result<()> {
     let jobs: Vec<(usize, usize)> = (0..instances.len())
         .flat_map(|i| (0..args.runs).map(move |r| (i, r)))
         .collect();
+    let pool = thread_pool(args.threads)?;
     create_out(&args.out)?;
     // Every finished run is saved, so that --resume skips it.
     let key = serde_json::json!({
@@ -171,7 +172,6 @@ pub fn run(args: &Args, reporter: &dyn Reporter) -> Result<()> {
     });
     let bar = reporter.bar(jobs.len() as u64, "runs");
     let started = std::time::Instant::now();
-    let pool = thread_pool(args.threads)?;
     let scores: Vec<RunScore> = pool.install(|| {
         run_resumable(
             &args.out.join("checkpoint.cbor"),

@@ -309,6 +309,7 @@ pub fn run(args: &Args, reporter: &dyn Reporter) -> Result<()> {
         .iter()
         .map(|n| Task::by_name(n).map(|t| (n.clone(), t)))
         .collect::<Result<_>>()?;
+    let pool = thread_pool(args.threads)?;
     create_out(&args.out)?;
     // Compute the class references once, before the runs share the tasks.
     for (_, t) in &tasks {
@@ -327,7 +328,7 @@ pub fn run(args: &Args, reporter: &dyn Reporter) -> Result<()> {
         "algos": args.algos,
         "tasks": args.tasks,
     });
-    let runs: Vec<RunRecord> = thread_pool(args.threads)?.install(|| {
+    let runs: Vec<RunRecord> = pool.install(|| {
         run_resumable(
             &args.out.join("checkpoint.cbor"),
             args.resume,
