@@ -1,13 +1,15 @@
 //! End-to-end tests of ask/tell through state files, run files, checkpoints
 //! and resume, and the worked examples.
 
+use infimix::persist::StateFile;
 use infimix::problems::Problem;
 use infimix::problems::himmelblau::Himmelblau;
+use std::ffi::OsStr;
 use std::fs;
 use std::path::{Path, PathBuf};
 
 mod common;
-use common::{bin, infimix};
+use common::{Watch, bin, infimix};
 
 fn path_str(p: &Path) -> &str {
     p.to_str().unwrap()
@@ -233,7 +235,7 @@ fn state_files_are_guarded() {
         ("{\"format\": \"other\"}", "not an infimix state file"),
         (
             &String::from_utf8(before.clone()).unwrap().replacen(
-                "\"version\": 1",
+                &format!("\"version\": {}", infimix::persist::VERSION),
                 "\"version\": 7",
                 1,
             ),
@@ -391,30 +393,49 @@ fn run_files_configure_solve_and_init() {
     assert_eq!(ask(&state).lines().count(), 30);
 }
 
-/// Runs `solve` with a checkpoint, slowed down, and kills it with SIGKILL once
-/// the checkpoint holds at least `iterations` iterations.
-fn solve_and_kill(args: &[&str], checkpoint: &Path, iterations: u64) {
-    let mut all: Vec<&std::ffi::OsStr> = args.iter().map(std::ffi::OsStr::new).collect();
+/// The iterations saved in a `solve --checkpoint` file and whether its run
+/// had ended, when the file changed since the last look.
+fn saved_state(watch: &mut Watch) -> Option<(usize, bool)> {
+    let bytes = watch.changed()?;
+    let state = StateFile::from_text(&bytes, "the checkpoint").unwrap();
+    Some((state.session.iterations(), state.session.is_finished()))
+}
+
+/// The iterations saved in a `solve --checkpoint` file and whether its run
+/// had ended.
+fn state_of(checkpoint: &Path) -> (usize, bool) {
+    saved_state(&mut Watch::new(checkpoint)).unwrap()
+}
+
+/// Runs `solve` with a checkpoint (resumed if there is one) and kills it with
+/// SIGKILL as soon as the checkpoint holds `iterations` iterations.
+fn solve_and_kill(args: &[&str], checkpoint: &Path, iterations: usize) {
+    let mut all: Vec<&OsStr> = args.iter().map(OsStr::new).collect();
     all.extend([
-        std::ffi::OsStr::new("--checkpoint"),
+        OsStr::new("--checkpoint"),
         checkpoint.as_os_str(),
-        std::ffi::OsStr::new("--resume"),
+        OsStr::new("--resume"),
     ]);
-    common::run_and_kill(&all, 40, 120, || {
-        checkpoint.exists() && status_json(checkpoint)["iteration"].as_u64().unwrap() >= iterations
+    let mut watch = Watch::new(checkpoint);
+    common::run_and_kill(&all, &[], || {
+        saved_state(&mut watch).is_some_and(|(i, _)| i >= iterations)
     });
 }
 
+/// `solve --checkpoint` killed with SIGKILL twice, at different points, and
+/// resumed ends with the output of an uninterrupted run, byte for byte.
 #[test]
 fn killed_and_resumed_solve_ends_byte_identical() {
     let dir = tempfile::tempdir().unwrap();
+    // About 100 iterations (a second or so in a debug build, most of it
+    // writing the checkpoint): the kills after 8 and 25 come long before the end.
     let args = [
         "solve",
         "--seed",
         "2",
         "--full-budget",
         "--budget",
-        "20000",
+        "150000",
         "--threads",
         "2",
     ];
@@ -425,12 +446,24 @@ fn killed_and_resumed_solve_ends_byte_identical() {
         .arg(&reference)
         .assert()
         .success();
+    let a = fs::read(&reference).unwrap();
+    let total = serde_json::from_slice::<serde_json::Value>(&a).unwrap()["iterations"]
+        .as_u64()
+        .unwrap() as usize;
+    assert!(total > 60, "{total} iterations");
     let ck = dir.path().join("ck.json");
-    // Killed twice, at different points, then resumed to the end.
     solve_and_kill(&args, &ck, 8);
+    let (first, finished) = state_of(&ck);
+    assert!(
+        (8..total).contains(&first) && !finished,
+        "{first} iterations"
+    );
     solve_and_kill(&args, &ck, 25);
-    let before = status_json(&ck)["iteration"].as_u64().unwrap();
-    assert!(before >= 25);
+    let (second, finished) = state_of(&ck);
+    assert!(
+        (25..total).contains(&second) && !finished,
+        "{second} iterations"
+    );
     let resumed = dir.path().join("resumed.json");
     infimix()
         .args(args)
@@ -441,7 +474,8 @@ fn killed_and_resumed_solve_ends_byte_identical() {
         .arg(&resumed)
         .assert()
         .success();
-    let (a, b) = (fs::read(&reference).unwrap(), fs::read(&resumed).unwrap());
+    assert_eq!(state_of(&ck), (total, true));
+    let b = fs::read(&resumed).unwrap();
     let sol = |bytes: &[u8]| -> String {
         let v: serde_json::Value = serde_json::from_slice(bytes).unwrap();
         serde_json::to_string(&v["solutions"]).unwrap()
@@ -449,12 +483,14 @@ fn killed_and_resumed_solve_ends_byte_identical() {
     assert_eq!(sol(&a), sol(&b), "solutions differ after kill and resume");
     assert_eq!(a, b, "the JSON output differs after kill and resume");
     // The checkpoint of another run is refused; so is replacing it without --resume.
+    let before = fs::read(&ck).unwrap();
     let out = infimix()
         .args(["solve", "--seed", "3", "--checkpoint"])
         .arg(&ck)
         .arg("--resume")
         .output()
         .unwrap();
+    assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("another run"));
     let out = infimix()
         .args(args)
@@ -462,7 +498,9 @@ fn killed_and_resumed_solve_ends_byte_identical() {
         .arg(&ck)
         .output()
         .unwrap();
+    assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--resume"));
+    assert_eq!(fs::read(&ck).unwrap(), before);
 }
 
 #[test]
@@ -535,108 +573,4 @@ fn shell_example_runs_to_the_end() {
     );
     assert!(text.contains("finished"), "{text}");
     assert!(text.contains("4 solution(s)"), "{text}");
-}
-
-/// Drops the timing fields (wall-clock seconds) of a JSON output.
-fn without_timing(v: &mut serde_json::Value) {
-    match v {
-        serde_json::Value::Object(m) => {
-            m.retain(|k, _| !k.contains("seconds"));
-            m.values_mut().for_each(without_timing);
-        }
-        serde_json::Value::Array(a) => a.iter_mut().for_each(without_timing),
-        _ => {}
-    }
-}
-
-/// Keeps the first `k` finished runs of a runs checkpoint: the state a kill
-/// after `k` runs leaves (every run is saved atomically as it finishes).
-fn cut_checkpoint(path: &Path, k: usize) {
-    let mut v: serde_json::Value = serde_json::from_slice(&fs::read(path).unwrap()).unwrap();
-    v["done"].as_array_mut().unwrap().truncate(k);
-    fs::write(path, serde_json::to_vec(&v).unwrap()).unwrap();
-}
-
-fn json_of(path: &Path) -> serde_json::Value {
-    let mut v = serde_json::from_slice(&fs::read(path).unwrap()).unwrap();
-    without_timing(&mut v);
-    v
-}
-
-#[test]
-fn experiment_and_bench_resume_from_their_checkpoints() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("exp");
-    let exp = |resume: bool| {
-        let mut c = infimix();
-        c.args([
-            "experiment",
-            "himmelblau",
-            "--seeds",
-            "2",
-            "--budget",
-            "20000",
-            "--out",
-        ])
-        .arg(&out);
-        if resume {
-            c.arg("--resume");
-        }
-        c.assert().success();
-    };
-    exp(false);
-    let reference = json_of(&out.join("runs.json"));
-    assert!(out.join("report.html").exists() && out.join("evaluations.png").exists());
-    for k in [0, 1, 3] {
-        cut_checkpoint(&out.join("checkpoint.json"), k);
-        exp(true);
-        assert_eq!(
-            json_of(&out.join("runs.json")),
-            reference,
-            "resumed after {k} runs"
-        );
-    }
-
-    let out = dir.path().join("bench");
-    let bench = |resume: bool| {
-        let mut c = infimix();
-        c.args([
-            "bench",
-            "niching",
-            "--problems",
-            "1",
-            "--runs",
-            "2",
-            "--out",
-        ])
-        .arg(&out);
-        if resume {
-            c.arg("--resume");
-        }
-        c.assert().success();
-    };
-    bench(false);
-    let reference = json_of(&out.join("niching.json"));
-    let html = fs::read_to_string(out.join("report.html")).unwrap();
-    assert!(html.contains("<svg") && html.contains("peak ratio"));
-    cut_checkpoint(&out.join("checkpoint.json"), 1);
-    bench(true);
-    assert_eq!(json_of(&out.join("niching.json")), reference);
-    // Other settings do not resume this checkpoint.
-    let o = infimix()
-        .args([
-            "bench",
-            "niching",
-            "--problems",
-            "1",
-            "--runs",
-            "3",
-            "--resume",
-            "--out",
-        ])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(!o.status.success());
-    assert!(String::from_utf8_lossy(&o.stderr).contains("other settings"));
 }

@@ -207,11 +207,32 @@ fn bad_flags_fail_before_writing() {
     let input = write_points(dir.path(), "data.csv", false);
     let labels = dir.path().join("labels.csv");
     fs::write(&labels, "old\n").unwrap();
-    for extra in [
-        vec!["--alpha", "-1"],
-        vec!["--alpha-prior", "1"],
-        vec!["--sweeps", "0"],
-        vec!["--plot", "out.jpg"],
+    // (flags, exit status, message): clap's own errors exit with 2, the
+    // command's checks with 1.
+    for (extra, code, needle) in [
+        (
+            vec!["--alpha=-1"],
+            1,
+            "the concentration alpha = -1 must be a finite number > 0",
+        ),
+        (
+            vec!["--alpha", "0"],
+            1,
+            "alpha = 0 must be a finite number > 0",
+        ),
+        (vec!["--alpha-prior", "1"], 2, "expected SHAPE,RATE"),
+        (
+            vec!["--alpha-prior", "1,-2"],
+            2,
+            "the rate must be a finite number > 0",
+        ),
+        (vec!["--sweeps", "0"], 1, "--sweeps must be at least 1"),
+        (
+            vec!["--plot", "out.jpg"],
+            1,
+            "figures are written as .png or .svg",
+        ),
+        (vec!["--alpha", "-1"], 2, "unexpected argument '-1'"),
     ] {
         let out = infimix()
             .arg("cluster")
@@ -222,7 +243,9 @@ fn bad_flags_fail_before_writing() {
             .args(&extra)
             .output()
             .unwrap();
-        assert!(!out.status.success(), "{extra:?} should fail");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(code), "{extra:?}: {err}");
+        assert!(err.contains(needle), "{extra:?}: {err}");
         assert_eq!(fs::read_to_string(&labels).unwrap(), "old\n");
     }
 }
@@ -314,82 +337,268 @@ fn help_documents_the_defaults() {
     }
 }
 
+/// Every experiment, `bench niching` and the demo: the flags are parsed, the
+/// files are written into --out (the demo's picture to --plot) and nowhere
+/// else, nothing is written on standard error under --quiet, and the exit
+/// status is 0. What the files hold is tested on the library, in
+/// `crates/infimix-experiments/tests`.
 #[test]
-fn experiment_runs_end_to_end() {
+fn experiment_commands_write_into_their_output_directory() {
     let dir = tempfile::tempdir().unwrap();
-    for exp in ["clustering-2d", "clustering-4d"] {
-        let out_dir = dir.path().join(exp);
-        let out = infimix()
-            .args([
+    let cases: [(&[&str], &[&str]); 7] = [
+        (
+            &[
                 "experiment",
-                exp,
+                "clustering-2d",
                 "--repeats",
                 "2",
                 "--sweeps",
                 "5",
-                "--out",
-            ])
+            ],
+            &[
+                "summary.md",
+                "summary.json",
+                "repeats.csv",
+                "report.html",
+                "trace-thesis.png",
+                "trace-default.png",
+                "scatter-thesis.png",
+                "scatter-default.png",
+            ],
+        ),
+        (
+            &[
+                "experiment",
+                "clustering-4d",
+                "--repeats",
+                "2",
+                "--sweeps",
+                "5",
+            ],
+            &["summary.md", "summary.json", "repeats.csv", "report.html"],
+        ),
+        (
+            &[
+                "experiment",
+                "himmelblau-thesis",
+                "--seeds",
+                "1",
+                "--iterations",
+                "2",
+                "--samples",
+                "20",
+                "--sweeps",
+                "2",
+                "--budget",
+                "2000",
+            ],
+            &[
+                "summary.md",
+                "summary.json",
+                "runs.csv",
+                "report.html",
+                "thesis-alpha10.png",
+                "thesis-alpha15.png",
+                "thesis-alpha11.png",
+            ],
+        ),
+        (
+            &[
+                "experiment",
+                "himmelblau",
+                "--seeds",
+                "1",
+                "--budget",
+                "3000",
+            ],
+            &["summary.md", "runs.json", "report.html", "evaluations.png"],
+        ),
+        (
+            &[
+                "experiment",
+                "comparison",
+                "--algos",
+                "reps,hireps:4",
+                "--seeds",
+                "1",
+                "--budget",
+                "2000",
+                "--problems",
+                "1",
+                "--runs",
+                "1",
+                "--threads",
+                "2",
+            ],
+            &[
+                "comparison.md",
+                "comparison.json",
+                "himmelblau.csv",
+                "cec2013.csv",
+                "report.html",
+                "figures/comparison-himmelblau.png",
+            ],
+        ),
+        (
+            &[
+                "experiment",
+                "robot-skills",
+                "--algos",
+                "reps",
+                "--tasks",
+                "arm-reach",
+                "--seeds",
+                "1",
+            ],
+            &[
+                "summary.md",
+                "runs.json",
+                "runs.csv",
+                "report.html",
+                "robot-arm-reach.png",
+            ],
+        ),
+        (
+            &["bench", "niching", "--problems", "1", "--runs", "1"],
+            &[
+                "niching.md",
+                "niching.csv",
+                "niching.json",
+                "niching.png",
+                "report.html",
+            ],
+        ),
+    ];
+    for (i, (args, files)) in cases.iter().enumerate() {
+        let out_dir = dir.path().join(format!("out{i}"));
+        let out = infimix()
+            .current_dir(dir.path())
+            .args(*args)
+            .arg("--out")
             .arg(&out_dir)
             .output()
             .unwrap();
         assert!(
             out.status.success(),
-            "{}",
+            "{args:?}: {}",
             String::from_utf8_lossy(&out.stderr)
         );
-        for f in [
-            "summary.md",
-            "summary.json",
-            "repeats.csv",
-            "trace-thesis.png",
-            "trace-default.png",
-            "scatter-thesis.png",
-            "scatter-default.png",
-        ] {
+        assert!(
+            out.stderr.is_empty(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(!out.stdout.is_empty(), "{args:?} printed no summary");
+        for f in files.iter().chain(&["checkpoint.cbor"]) {
             let p = out_dir.join(f);
-            assert!(p.is_file(), "{exp}: {f} missing");
-            assert!(fs::metadata(&p).unwrap().len() > 0);
+            assert!(
+                fs::metadata(&p).is_ok_and(|m| m.len() > 0),
+                "{args:?}: {f} missing or empty"
+            );
         }
-        let s: serde_json::Value =
-            serde_json::from_str(&fs::read_to_string(out_dir.join("summary.json")).unwrap())
-                .unwrap();
-        assert_eq!(s["repeats"], 2);
-        let priors = s["priors"].as_array().unwrap();
-        assert_eq!(priors.len(), 2);
-        for p in priors {
-            assert_eq!(p["per_sweep_ari"]["median"].as_array().unwrap().len(), 5);
-            assert!(p["median_ari"].as_f64().unwrap() <= 1.0);
-        }
-        let md = fs::read_to_string(out_dir.join("summary.md")).unwrap();
-        assert!(md.contains("| prior |"));
-        assert!(md.contains("sample mean"));
     }
+    let plot = dir.path().join("demo/picture.png");
+    let out = infimix()
+        .current_dir(dir.path())
+        .args(["demo", "--budget", "3000", "--seed", "1", "--plot"])
+        .arg(&plot)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("dp-reps on himmelblau (seed 1)"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains(&format!("picture: {}", plot.display())),
+        "{stdout}"
+    );
+    assert_eq!(&fs::read(&plot).unwrap()[1..4], b"PNG");
+    // Nothing was written beside the output directories (no out/ in the
+    // working directory).
+    let mut names: Vec<String> = fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    let mut expected: Vec<String> = (0..cases.len()).map(|i| format!("out{i}")).collect();
+    expected.push("demo".into());
+    expected.sort();
+    assert_eq!(names, expected);
 }
 
+/// Settings an experiment cannot run exit with status 1 and say why, before
+/// the output directory is created; unknown flags and values exit with 2.
 #[test]
-fn experiment_is_deterministic_across_thread_counts() {
+fn experiment_commands_refuse_bad_settings() {
     let dir = tempfile::tempdir().unwrap();
-    let run = |threads: &str| {
-        let out_dir = dir.path().join(format!("t{threads}"));
-        infimix()
-            .env("RAYON_NUM_THREADS", threads)
-            .args([
-                "experiment",
-                "clustering-2d",
-                "--repeats",
-                "3",
-                "--sweeps",
-                "4",
-                "--seed",
-                "9",
-            ])
+    let out_dir = dir.path().join("out");
+    for (args, code, needle) in [
+        (
+            &["experiment", "himmelblau", "--seeds", "0"][..],
+            1,
+            "error: --seeds must be at least 1",
+        ),
+        (
+            &["experiment", "clustering-2d", "--repeats", "0"],
+            1,
+            "error: --repeats must be at least 1",
+        ),
+        (
+            &["experiment", "robot-skills", "--tasks", "nope"],
+            1,
+            "unknown task 'nope'",
+        ),
+        (&["experiment", "comparison", "--algos", "nope"], 1, "nope"),
+        (
+            &["bench", "niching", "--problems", "21"],
+            1,
+            "--problems: '21' must lie within 1-20",
+        ),
+        (
+            &["bench", "niching", "--threads", "0"],
+            1,
+            "--threads must be at least 1",
+        ),
+        (
+            &["experiment", "comparison", "--threads", "0"],
+            1,
+            "--threads must be at least 1",
+        ),
+        (
+            &["experiment", "robot-skills", "--threads", "0"],
+            1,
+            "--threads must be at least 1",
+        ),
+        (
+            &["experiment", "himmelblau", "--sedes", "2"],
+            2,
+            "unexpected argument '--sedes'",
+        ),
+        (&["experiment", "nope"], 2, "unrecognized subcommand 'nope'"),
+        (
+            &["experiment", "himmelblau", "--seeds", "two"],
+            2,
+            "invalid value 'two' for '--seeds <SEEDS>'",
+        ),
+    ] {
+        let out = infimix()
+            .args(args)
             .arg("--out")
             .arg(&out_dir)
-            .assert()
-            .success();
-        fs::read_to_string(out_dir.join("repeats.csv")).unwrap()
-    };
-    assert_eq!(run("1"), run("2"));
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(code), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert!(!out_dir.exists(), "{args:?} created {}", out_dir.display());
+    }
 }
 
 #[test]

@@ -1,24 +1,25 @@
-//! `infimix experiment ... --resume`: an experiment interrupted after some of
-//! its runs (killed with SIGKILL, or its checkpoint cut to its first k runs,
-//! the state a kill leaves since every run is saved atomically as it finishes)
-//! and resumed writes the same result files as an uninterrupted one; a
-//! checkpoint of other settings is refused. Also: the thesis's algorithm
-//! driven through state files (ask/tell) ends exactly as `solve`.
+//! `infimix experiment ... --resume` through the process: an experiment
+//! killed with SIGKILL after some of its runs and resumed writes the files of
+//! an uninterrupted one; a checkpoint of other settings is refused with a
+//! non-zero exit and a message on standard error. Also: the thesis's
+//! algorithm driven through state files (ask/tell) ends exactly as `solve`.
 //!
-//! Tiny repeat counts and budgets keep these quick in debug builds.
+//! What resuming does to each experiment's results is tested on the library,
+//! in `crates/infimix-experiments/tests/resume.rs`.
 
 use infimix::problems::Problem;
 use infimix::problems::himmelblau::Himmelblau;
+use std::ffi::OsStr;
 use std::fs;
 use std::path::Path;
 
 mod common;
-use common::infimix;
+use common::{Watch, infimix, saved_runs, saved_runs_in};
 
-/// Runs `infimix experiment <args> --out <out>` (with `--resume` if asked).
+/// Runs `infimix <args> --out <out>` (with `--resume` if asked).
 fn experiment(args: &[&str], out: &Path, resume: bool) {
     let mut c = infimix();
-    c.arg("experiment").args(args).arg("--out").arg(out);
+    c.args(args).arg("--out").arg(out);
     if resume {
         c.arg("--resume");
     }
@@ -30,41 +31,30 @@ fn experiment(args: &[&str], out: &Path, resume: bool) {
     );
 }
 
-/// The same command with other settings is refused, naming the checkpoint's
-/// settings, and leaves the checkpoint as it was.
+/// The same command with other settings is refused: it exits with status 1,
+/// says why on standard error (naming the checkpoint), writes nothing on
+/// standard output and leaves the checkpoint as it was.
 fn refuses_other_settings(args: &[&str], out: &Path) {
-    let ck = out.join("checkpoint.json");
+    let ck = out.join("checkpoint.cbor");
     let before = fs::read(&ck).unwrap();
     let o = infimix()
-        .arg("experiment")
         .args(args)
         .arg("--out")
         .arg(out)
         .arg("--resume")
         .output()
         .unwrap();
-    assert!(!o.status.success(), "{args:?} was not refused");
+    assert_eq!(o.status.code(), Some(1), "{args:?} was not refused");
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
-        err.contains("other settings") && err.contains("checkpoint.json"),
+        err.starts_with("error: ")
+            && err.contains("other settings")
+            && err.contains(&ck.display().to_string()),
         "{err}"
     );
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(o.stdout.is_empty());
     assert_eq!(fs::read(&ck).unwrap(), before);
-}
-
-/// The number of runs saved in a runs checkpoint.
-fn saved_runs(path: &Path) -> usize {
-    let v: serde_json::Value = serde_json::from_slice(&fs::read(path).unwrap()).unwrap();
-    v["done"].as_array().unwrap().len()
-}
-
-/// Keeps the first `k` finished runs of a runs checkpoint.
-fn cut_checkpoint(path: &Path, k: usize) {
-    let mut v: serde_json::Value = serde_json::from_slice(&fs::read(path).unwrap()).unwrap();
-    let done = v["done"].as_array_mut().unwrap();
-    assert!(done.len() > k);
-    done.truncate(k);
-    fs::write(path, serde_json::to_vec(&v).unwrap()).unwrap();
 }
 
 fn read(dir: &Path, files: &[&str]) -> Vec<(String, Vec<u8>)> {
@@ -82,215 +72,175 @@ fn same_files(dir: &Path, reference: &[(String, Vec<u8>)], what: &str) {
     }
 }
 
-/// A JSON file without its timing fields (wall-clock seconds).
-fn json_without_timing(path: &Path) -> serde_json::Value {
-    fn strip(v: &mut serde_json::Value) {
-        match v {
-            serde_json::Value::Object(m) => {
-                m.retain(|k, _| !k.contains("seconds"));
-                m.values_mut().for_each(strip);
-            }
-            serde_json::Value::Array(a) => a.iter_mut().for_each(strip),
-            _ => {}
-        }
-    }
-    let mut v = serde_json::from_slice(&fs::read(path).unwrap()).unwrap();
-    strip(&mut v);
-    v
-}
-
-/// A CSV file without its `seconds` column.
-fn csv_without_timing(path: &Path) -> String {
-    let text = fs::read_to_string(path).unwrap();
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = header.iter().position(|h| *h == "seconds").unwrap();
-    let mut out = String::new();
-    for line in text.lines() {
-        let mut r = csv::ReaderBuilder::new()
-            .has_headers(false)
-            .from_reader(line.as_bytes());
-        let rec = r.records().next().unwrap().unwrap();
-        let kept: Vec<&str> = rec
-            .iter()
-            .enumerate()
-            .filter(|(i, _)| *i != col)
-            .map(|(_, f)| f)
-            .collect();
-        out.push_str(&kept.join("|"));
-        out.push('\n');
-    }
-    out
-}
-
-#[test]
-fn clustering_resumed_writes_identical_files() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("c2d");
-    let args = [
-        "clustering-2d",
-        "--repeats",
-        "3",
-        "--sweeps",
-        "4",
-        "--seed",
-        "5",
-    ];
-    experiment(&args, &out, false);
-    // No timing in these: every file is compared byte for byte.
-    let files = [
-        "summary.md",
-        "summary.json",
-        "repeats.csv",
-        "report.html",
-        "trace-thesis.png",
-        "scatter-default.png",
-    ];
-    let reference = read(&out, &files);
-    let html = String::from_utf8_lossy(&reference[3].1).to_string();
-    for needle in ["<svg", "infimix 0.", "seed", "--repeats 3", "<table"] {
-        assert!(html.contains(needle), "report.html lacks {needle}");
-    }
-    for k in [0, 2] {
-        cut_checkpoint(&out.join("checkpoint.json"), k);
-        experiment(&args, &out, true);
-        same_files(
-            &out,
-            &reference,
-            &format!("after resuming from {k} repeats"),
-        );
-        assert_eq!(saved_runs(&out.join("checkpoint.json")), 3);
-    }
-    // Resuming a finished experiment runs nothing and writes the same files.
-    experiment(&args, &out, true);
-    same_files(&out, &reference, "after resuming a finished experiment");
-    let mut other = args;
-    other[2] = "4";
-    refuses_other_settings(&other, &out);
-}
-
-/// Starts `infimix experiment <args>` slowed down after every saved run, and
-/// kills it with SIGKILL once `runs` runs are saved.
+/// Starts `infimix <args> --out <out> --resume` on one worker
+/// thread, and kills it with SIGKILL once `runs` runs are saved.
 fn experiment_and_kill(args: &[&str], out: &Path, runs: usize) {
-    let ck = out.join("checkpoint.json");
-    let mut all: Vec<&std::ffi::OsStr> = vec![std::ffi::OsStr::new("experiment")];
-    all.extend(args.iter().map(std::ffi::OsStr::new));
-    all.extend([
-        std::ffi::OsStr::new("--out"),
-        out.as_os_str(),
-        std::ffi::OsStr::new("--resume"),
-    ]);
-    common::run_and_kill(&all, 500, 300, || ck.exists() && saved_runs(&ck) >= runs);
+    let mut all: Vec<&OsStr> = args.iter().map(OsStr::new).collect();
+    all.extend([OsStr::new("--out"), out.as_os_str(), OsStr::new("--resume")]);
+    let mut watch = Watch::new(&out.join("checkpoint.cbor"));
+    // One run at a time: what is left after the kill does not depend on the
+    // number of cores.
+    common::run_and_kill(&all, &[("RAYON_NUM_THREADS", "1")], || {
+        watch
+            .changed()
+            .is_some_and(|bytes| saved_runs_in(&bytes) >= runs)
+    });
 }
 
+/// Killed after 2 of its 12 runs, then after 6, and resumed (on every core),
+/// the experiment writes the files of an uninterrupted run, byte for byte.
 #[test]
 fn himmelblau_thesis_killed_and_resumed_ends_identical() {
     let dir = tempfile::tempdir().unwrap();
+    // 9 runs of the thesis's algorithm (3 alpha_0 x 3 seeds), each about a
+    // tenth of a second in a debug build, then 3 short dp-reps runs: after
+    // the 6th, 3 thesis runs are left to do, far more than the kill takes.
     let args = [
+        "experiment",
         "himmelblau-thesis",
         "--seeds",
         "3",
         "--iterations",
-        "3",
+        "20",
         "--samples",
-        "40",
+        "200",
         "--sweeps",
-        "4",
+        "10",
         "--budget",
         "3000",
     ];
-    let files = ["summary.md", "summary.json", "runs.csv", "report.html"];
-    let uninterrupted = dir.path().join("uninterrupted");
+    let files = [
+        "summary.md",
+        "summary.json",
+        "runs.csv",
+        "report.html",
+        "thesis-alpha10.png",
+        "thesis-alpha15.png",
+        "thesis-alpha11.png",
+    ];
+    // The same directory name for both, since the command is in the report.
+    let uninterrupted = dir.path().join("a/out");
     experiment(&args, &uninterrupted, false);
     let reference = read(&uninterrupted, &files);
     let html = String::from_utf8_lossy(&reference[3].1).to_string();
     assert!(html.contains("<svg") && html.contains("alpha_0 = 15"));
-    for png in [
-        "thesis-alpha10.png",
-        "thesis-alpha15.png",
-        "thesis-alpha11.png",
-    ] {
-        assert!(uninterrupted.join(png).is_file(), "{png}");
-    }
-    // Killed after 2 of its 12 runs, then after 6, then resumed to the end.
-    let out = dir.path().join("killed");
+    let out = dir.path().join("b/out");
     experiment_and_kill(&args, &out, 2);
+    let saved = saved_runs(&out.join("checkpoint.cbor"));
+    assert!((2..6).contains(&saved), "{saved} runs saved");
     experiment_and_kill(&args, &out, 6);
-    let saved = saved_runs(&out.join("checkpoint.json"));
+    let saved = saved_runs(&out.join("checkpoint.cbor"));
     assert!((6..12).contains(&saved), "{saved} runs saved");
+    assert!(
+        !out.join("summary.md").exists(),
+        "the killed runs wrote results"
+    );
     experiment(&args, &out, true);
+    assert_eq!(saved_runs(&out.join("checkpoint.cbor")), 12);
     same_files(&out, &reference, "after kill and resume");
     let mut other = args;
-    other[2] = "2";
+    other[3] = "2";
     refuses_other_settings(&other, &out);
 }
 
+/// A checkpoint cut to its first runs (the state a kill leaves) is resumed
+/// through the command line of every experiment and of `bench niching`, and
+/// other settings are refused.
 #[test]
-fn comparison_resumed_writes_the_same_results() {
+fn every_experiment_resumes_from_a_cut_checkpoint_and_refuses_other_settings() {
     let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("comparison");
-    let args = [
-        "comparison",
-        "--algos",
-        "reps,hireps:4",
-        "--seeds",
-        "2",
-        "--budget",
-        "3000",
-        "--problems",
-        "1",
-        "--runs",
-        "1",
+    // (command, runs kept, the flag's value to change, another value)
+    let cases: [(&[&str], usize, usize, &str); 6] = [
+        (
+            &[
+                "experiment",
+                "clustering-2d",
+                "--repeats",
+                "3",
+                "--sweeps",
+                "4",
+            ],
+            2,
+            3,
+            "4",
+        ),
+        (
+            &[
+                "experiment",
+                "clustering-4d",
+                "--repeats",
+                "3",
+                "--sweeps",
+                "4",
+            ],
+            2,
+            5,
+            "5",
+        ),
+        (
+            &[
+                "experiment",
+                "himmelblau",
+                "--seeds",
+                "2",
+                "--budget",
+                "5000",
+            ],
+            1,
+            5,
+            "6000",
+        ),
+        (
+            &[
+                "experiment",
+                "comparison",
+                "--algos",
+                "reps",
+                "--seeds",
+                "2",
+                "--budget",
+                "2000",
+                "--problems",
+                "none",
+            ],
+            1,
+            3,
+            "hireps",
+        ),
+        (
+            &[
+                "experiment",
+                "robot-skills",
+                "--algos",
+                "reps",
+                "--tasks",
+                "arm-reach",
+                "--seeds",
+                "2",
+            ],
+            1,
+            7,
+            "3",
+        ),
+        (
+            &["bench", "niching", "--problems", "1", "--runs", "2"],
+            1,
+            5,
+            "3",
+        ),
     ];
-    experiment(&args, &out, false);
-    let json = json_without_timing(&out.join("comparison.json"));
-    let hb = csv_without_timing(&out.join("himmelblau.csv"));
-    let cec = csv_without_timing(&out.join("cec2013.csv"));
-    let html = fs::read_to_string(out.join("report.html")).unwrap();
-    assert!(html.contains("<svg") && html.contains("CEC 2013") && html.contains("hireps:4"));
-    assert!(out.join("figures/comparison-himmelblau.png").is_file());
-    for k in [0, 3] {
-        cut_checkpoint(&out.join("checkpoint.json"), k);
-        experiment(&args, &out, true);
-        assert_eq!(
-            json_without_timing(&out.join("comparison.json")),
-            json,
-            "{k}"
-        );
-        assert_eq!(csv_without_timing(&out.join("himmelblau.csv")), hb, "{k}");
-        assert_eq!(csv_without_timing(&out.join("cec2013.csv")), cec, "{k}");
+    for (i, (args, k, flag, other_value)) in cases.into_iter().enumerate() {
+        let out = dir.path().join(i.to_string());
+        experiment(args, &out, false);
+        let ck = out.join("checkpoint.cbor");
+        let runs = saved_runs(&ck);
+        common::cut_checkpoint(&ck, k);
+        experiment(args, &out, true);
+        assert_eq!(saved_runs(&ck), runs, "{args:?}");
+        let mut other = args.to_vec();
+        other[flag] = other_value;
+        refuses_other_settings(&other, &out);
     }
-    let mut other = args;
-    other[2] = "reps";
-    refuses_other_settings(&other, &out);
-}
-
-#[test]
-fn robot_skills_resumed_writes_the_same_results() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("robot");
-    let args = [
-        "robot-skills",
-        "--algos",
-        "reps,hireps",
-        "--tasks",
-        "arm-reach",
-        "--seeds",
-        "2",
-    ];
-    experiment(&args, &out, false);
-    let json = json_without_timing(&out.join("runs.json"));
-    let csv = csv_without_timing(&out.join("runs.csv"));
-    let html = fs::read_to_string(out.join("report.html")).unwrap();
-    assert!(html.contains("<svg") && html.contains("elbow up"));
-    assert!(out.join("robot-arm-reach.png").is_file());
-    cut_checkpoint(&out.join("checkpoint.json"), 1);
-    experiment(&args, &out, true);
-    assert_eq!(json_without_timing(&out.join("runs.json")), json);
-    assert_eq!(csv_without_timing(&out.join("runs.csv")), csv);
-    let mut other = args;
-    other[6] = "3";
-    refuses_other_settings(&other, &out);
 }
 
 /// The thesis's algorithm driven through a state file (every step saved and
