@@ -423,8 +423,9 @@ fn check_keys(
                 let here = table_name(&path[..path.len() - 1]);
                 let mut found = Vec::new();
                 find_key(root, k, &mut Vec::new(), &mut found);
-                let hint = if let Some(p) = found.first() {
-                    format!("; it belongs in {}", table_name(p))
+                let hint = if !found.is_empty() {
+                    let places: Vec<String> = found.iter().map(|p| table_name(p)).collect();
+                    format!("; it belongs in {}", places.join(" or "))
                 } else if let Some(new) = crate::persist::v1::renamed(name_of(root), k) {
                     format!(
                         "; infimix 0.1 called it so, it is now {new} (a dot is a table: [algorithm.group] key)"
@@ -540,6 +541,17 @@ mod tests {
             (
                 json!({"algorithm": {"std_tolerance": 1e-6}}),
                 vec!["no key 'std_tolerance'", "[algorithm.convergence]"],
+            ),
+            // dp-reps has sweeps in two groups: both are named.
+            (
+                json!({"algorithm": {"sweeps": 3}}),
+                vec![
+                    "no key 'sweeps'",
+                    "belongs in [algorithm.",
+                    "[algorithm.exploration]",
+                    " or ",
+                    "[algorithm.mixture]",
+                ],
             ),
             (
                 json!({"algorithm": {"exploration": {"sample": 3}}}),
