@@ -353,12 +353,55 @@ fn run_files_configure_solve_and_init() {
         text.contains("seed = 9") && text.contains("epsilon = 0.2"),
         "{text}"
     );
-    // Unknown keys are errors that name the key.
+    // Grouped hyperparameters are tables of their own, used key by key.
+    let c = dir.path().join("c.json");
+    fs::write(
+        &run,
+        "seed = 3\nbudget = 2000\n[algorithm]\nname = \"reps\"\nepsilon = 0.2\n\
+         [algorithm.convergence]\nstd_tolerance = 0.01\n",
+    )
+    .unwrap();
+    infimix()
+        .args(["solve", "--config"])
+        .arg(&run)
+        .arg("--json")
+        .arg(&c)
+        .assert()
+        .success();
+    assert_ne!(fs::read(&b).unwrap(), fs::read(&c).unwrap());
+    let out = infimix()
+        .args(["solve", "--print-config", "--config"])
+        .arg(&run)
+        .output()
+        .unwrap();
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        text.contains("[algorithm.convergence]\nreward_tolerance = 0.0\nstd_tolerance = 0.01\n"),
+        "{text}"
+    );
+    // Unknown keys are errors that name the key, and where it belongs when it
+    // is in another table, or its new name when infimix 0.1 had it flat.
     for (content, needle) in [
         ("budjet = 3\n", "budjet"),
         (
             "[algorithm]\nname = \"dp-reps\"\ngibbs_sweep = 3\n",
-            "gibbs_sweep",
+            "[algorithm] has no key 'gibbs_sweep' for dp-reps; the keys of [algorithm] are: ",
+        ),
+        (
+            "[algorithm]\nname = \"dp-reps\"\ngibbs_sweeps = 3\n",
+            "it is now mixture.sweeps",
+        ),
+        (
+            "[algorithm]\nname = \"dp-reps\"\nsweeps = 3\n",
+            "it belongs in [algorithm.exploration] or [algorithm.mixture]",
+        ),
+        (
+            "[algorithm]\nname = \"reps\"\nstd_tolerance = 0.01\n",
+            "it belongs in [algorithm.convergence]",
+        ),
+        (
+            "[algorithm]\nname = \"dp-reps\"\n[algorithm.exploration]\nsample = 40\n",
+            "[algorithm.exploration] has no key 'sample'",
         ),
         ("[algorithm]\nname = \"reps\"\nseed = 1\n", "top level"),
     ] {
@@ -391,6 +434,20 @@ fn run_files_configure_solve_and_init() {
     assert_eq!(st["dim"], 3);
     assert_eq!(st["budget"], 300);
     assert_eq!(ask(&state).lines().count(), 30);
+    // ... and grouped hyperparameters: dp-reps's first batch is its exploration.
+    fs::write(
+        &run,
+        "seed = 5\nbudget = 300\n[bounds]\nlower = [-1.0, -1.0, -1.0]\nupper = [1.0, 1.0, 1.0]\n\
+         [algorithm]\nname = \"dp-reps\"\n[algorithm.exploration]\nsamples = 40\n",
+    )
+    .unwrap();
+    infimix()
+        .args(["init", "--force", "--state", path_str(&state), "--config"])
+        .arg(&run)
+        .assert()
+        .success();
+    assert_eq!(status_json(&state)["algorithm"], "dp-reps");
+    assert_eq!(ask(&state).lines().count(), 40);
 }
 
 /// The iterations saved in a `solve --checkpoint` file and whether its run
