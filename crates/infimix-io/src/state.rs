@@ -90,7 +90,10 @@ impl<T: Serialize + DeserializeOwned> RunsCheckpoint<T> {
                 c.kind
             );
         }
-        if c.key != key.to_string() {
+        // The key's JSON text (clippy's `*key` would compare the text with
+        // the key as a JSON string, which never matches an object).
+        let key_text = key.to_string();
+        if c.key != key_text {
             bail!(
                 "{} holds the runs of other settings ({}); use the same settings to resume, or remove it",
                 path.display(),
