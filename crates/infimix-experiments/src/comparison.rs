@@ -40,7 +40,7 @@ pub const DEFAULT_ALGORITHMS: &str =
     long_about = "Compare the baselines (reps, hireps, ladips) with dp-reps-thesis and dp-reps \
 in one harness: Himmelblau over --seeds seeds (optima found at |f| <= 1e-4 within 0.1, \
 evaluations needed to find all four, --budget evaluations) and CEC 2013 problems --problems \
-over --runs runs each (peak ratio at 1e-4, each run spends the problem's MaxFEs). Writes \
+over --runs runs each (peak ratio at 1e-4, each run to the problem's MaxFEs in whole batches). Writes \
 comparison.md, comparison.json, report.html, CSV files and figures/comparison-himmelblau.png \
 under --out.\n\n\
 Every finished run is saved to OUT/checkpoint.cbor; --resume continues a killed \
@@ -631,9 +631,10 @@ report them at the end; the evaluations to all 4 are over the runs that ever fou
     if !instances.is_empty() {
         let l4 = ACCURACY_LEVELS.iter().position(|&e| e == 1e-4).unwrap_or(3);
         let intro = format!(
-            "{} runs per problem and algorithm (run r uses seed r), each spending the problem's \
-MaxFEs (the algorithms' own stop rules are ignored, as the protocol asks; `dp-reps-thesis` ends \
-after its 100 iterations). Peak ratio at accuracy 1e-4 (the benchmark's headline level), \
+            "{} runs per problem and algorithm (run r uses seed r), each up to the problem's \
+MaxFEs in whole batches (a final batch that does not fit is not evaluated, so a run may end a \
+few evaluations short; the algorithms' own stop rules are ignored, as the protocol asks; \
+`dp-reps-thesis` ends after its 100 iterations). Peak ratio at accuracy 1e-4 (the benchmark's headline level), \
 scored by the official procedure on the reported points.",
             args.runs
         );
