@@ -137,6 +137,16 @@ impl Cholesky {
         }
     }
 
+    /// `z <- L z` in place (rows from the bottom up, so that every `z_j` a row
+    /// reads is still the input).
+    pub fn mul_lower_in_place(&self, z: &mut [f64]) {
+        let d = self.d;
+        for i in (0..d).rev() {
+            let row = &self.l[i * d..i * d + i + 1];
+            z[i] = row.iter().zip(z.iter()).map(|(a, b)| a * b).sum();
+        }
+    }
+
     /// The factor `L` as a nalgebra matrix.
     pub fn l_matrix(&self) -> DMatrix<f64> {
         DMatrix::from_row_slice(self.d, self.d, &self.l)
@@ -288,6 +298,24 @@ mod tests {
             ((s >> 11) as f64 / (1u64 << 53) as f64) - 0.5
         });
         &b * b.transpose() + DMatrix::identity(d, d) * d as f64
+    }
+
+    #[test]
+    fn mul_lower_in_place_matches_mul_lower() {
+        let c = Cholesky::from_matrix(&DMatrix::from_row_slice(
+            3,
+            3,
+            &[4.0, 1.0, 0.5, 1.0, 3.0, -0.2, 0.5, -0.2, 2.0],
+        ))
+        .unwrap();
+        let z = [0.3, -1.2, 2.0];
+        let mut y = [0.0; 3];
+        c.mul_lower(&z, &mut y);
+        let mut w = z;
+        c.mul_lower_in_place(&mut w);
+        for (a, b) in w.iter().zip(&y) {
+            assert_relative_eq!(a, b, epsilon = 1e-14);
+        }
     }
 
     #[test]

@@ -53,20 +53,7 @@ impl MvNormal {
     /// Errors: an empty or non-finite mean, or a factor whose dimension differs
     /// from the mean's, is [`Error::InvalidInput`].
     pub fn from_cholesky(mean: Vec<f64>, chol: Cholesky) -> Result<Self> {
-        if mean.is_empty() {
-            return Err(Error::input(
-                "the mean is empty; a normal distribution needs dimension d >= 1",
-            ));
-        }
-        check_finite("the mean", &mean)?;
-        if chol.dim() != mean.len() {
-            return Err(Error::input(format!(
-                "the mean has length {} but the covariance factor is {} x {}; give both the same dimension",
-                mean.len(),
-                chol.dim(),
-                chol.dim()
-            )));
-        }
+        check_location(["mean", "a normal", "covariance"], &mean, &chol)?;
         let d = mean.len() as f64;
         let log_norm = -0.5 * (d * LN_2PI + chol.log_det());
         Ok(MvNormal {
@@ -140,22 +127,13 @@ impl MvNormal {
     ///
     /// Errors: `out.len() != d` is [`Error::InvalidInput`] (and nothing is drawn).
     pub fn sample_into<R: Rng + ?Sized>(&self, rng: &mut R, out: &mut [f64]) -> Result<()> {
-        if out.len() != self.dim() {
-            return Err(Error::input(format!(
-                "the output buffer has length {} but the distribution has dimension {}",
-                out.len(),
-                self.dim()
-            )));
-        }
+        check_len("output buffer", out, self.dim())?;
         self.fill_sample(rng, out);
         Ok(())
     }
 
     fn fill_sample<R: Rng + ?Sized>(&self, rng: &mut R, out: &mut [f64]) {
-        for v in out.iter_mut() {
-            *v = StandardNormal.sample(rng);
-        }
-        mul_lower_in_place(&self.chol, out);
+        draw_correlated(&self.chol, rng, out);
         for (v, m) in out.iter_mut().zip(&self.mean) {
             *v += m;
         }
@@ -185,48 +163,61 @@ pub(crate) fn with_work<T>(d: usize, f: impl FnOnce(&mut [f64]) -> T) -> T {
 /// substitution in `work[..d]` (overwritten). Lengths are the caller's job.
 #[inline]
 pub(crate) fn mahalanobis_sq(chol: &Cholesky, x: &[f64], m: &[f64], work: &mut [f64]) -> f64 {
-    let d = chol.dim();
-    let work = &mut work[..d];
+    let work = &mut work[..chol.dim()];
     for ((w, xi), mi) in work.iter_mut().zip(x).zip(m) {
         *w = xi - mi;
     }
-    // In-place forward substitution: y_i = (b_i - sum_{j<i} L_ij y_j) / L_ii,
-    // where y_j (j < i) have already overwritten b_j.
-    let l = chol.as_slice();
-    let mut sq = 0.0;
-    for i in 0..d {
-        let row = &l[i * d..i * d + i];
-        let mut s = work[i];
-        for (a, y) in row.iter().zip(work.iter()) {
-            s -= a * y;
-        }
-        let yi = s / l[i * d + i];
-        work[i] = yi;
-        sq += yi * yi;
-    }
-    sq
+    chol.inv_quad_form_in_place(work)
 }
 
-/// `z <- L z` in place (rows from the bottom up, so that every `z_j` it reads
-/// is still the input).
+/// A draw `L z` of N(0, L L^T) into `out` (length `d`): `z ~ N(0, I)` drawn
+/// into `out`, then multiplied by `L` in place.
 #[inline]
-pub(crate) fn mul_lower_in_place(chol: &Cholesky, z: &mut [f64]) {
-    let d = chol.dim();
-    let l = chol.as_slice();
-    for i in (0..d).rev() {
-        let row = &l[i * d..i * d + i + 1];
-        z[i] = row.iter().zip(z.iter()).map(|(a, b)| a * b).sum();
+pub(crate) fn draw_correlated<R: Rng + ?Sized>(chol: &Cholesky, rng: &mut R, out: &mut [f64]) {
+    for v in out.iter_mut() {
+        *v = StandardNormal.sample(rng);
     }
+    chol.mul_lower_in_place(out);
+}
+
+/// Checks the centre of a location-scale law against the Cholesky factor of
+/// its scale: not empty, finite, of the factor's dimension. `names` are the
+/// centre's name, the law's and the scale's for the messages (`["mean", "a
+/// normal", "covariance"]`).
+pub(crate) fn check_location(names: [&str; 3], center: &[f64], chol: &Cholesky) -> Result<()> {
+    let [what, law, scale] = names;
+    if center.is_empty() {
+        return Err(Error::input(format!(
+            "the {what} is empty; {law} distribution needs dimension d >= 1"
+        )));
+    }
+    check_finite(&format!("the {what}"), center)?;
+    if chol.dim() != center.len() {
+        return Err(Error::input(format!(
+            "the {what} has length {} but the {scale} factor is {} x {}; give both the same dimension",
+            center.len(),
+            chol.dim(),
+            chol.dim()
+        )));
+    }
+    Ok(())
+}
+
+/// Checks that the vector `v` (`what`: "point", "output buffer") has the
+/// distribution's dimension `d`.
+pub(crate) fn check_len(what: &str, v: &[f64], d: usize) -> Result<()> {
+    if v.len() != d {
+        return Err(Error::input(format!(
+            "the {what} has length {} but the distribution has dimension {d}",
+            v.len()
+        )));
+    }
+    Ok(())
 }
 
 /// Checks that `x` is a finite point of dimension `d`.
 pub(crate) fn check_point(x: &[f64], d: usize) -> Result<()> {
-    if x.len() != d {
-        return Err(Error::input(format!(
-            "the point has length {} but the distribution has dimension {d}",
-            x.len()
-        )));
-    }
+    check_len("point", x, d)?;
     check_finite("the point", x)
 }
 
@@ -343,24 +334,6 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(0);
         let mut out = [0.0; 3];
         assert!(n.sample_into(&mut rng, &mut out).is_err());
-    }
-
-    #[test]
-    fn mul_lower_in_place_matches_cholesky_mul_lower() {
-        let c = Cholesky::from_matrix(&DMatrix::from_row_slice(
-            3,
-            3,
-            &[4.0, 1.0, 0.5, 1.0, 3.0, -0.2, 0.5, -0.2, 2.0],
-        ))
-        .unwrap();
-        let z = [0.3, -1.2, 2.0];
-        let mut y = [0.0; 3];
-        c.mul_lower(&z, &mut y);
-        let mut w = z;
-        mul_lower_in_place(&c, &mut w);
-        for (a, b) in w.iter().zip(&y) {
-            assert_relative_eq!(a, b, epsilon = 1e-14);
-        }
     }
 
     #[test]

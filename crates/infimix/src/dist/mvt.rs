@@ -26,13 +26,16 @@
 //!
 //! i.e. `x | u ~ N(mu, Sigma nu / u)`.
 
-use super::mvnormal::{check_point, mahalanobis_sq, mul_lower_in_place, spd_cholesky, with_work};
-use crate::error::{Error, Result, check_finite};
+use super::mvnormal::{
+    check_len, check_location, check_point, draw_correlated, mahalanobis_sq, spd_cholesky,
+    with_work,
+};
+use crate::error::{Error, Result};
 use crate::linalg::Cholesky;
 use crate::special::{LN_PI, ln_gamma};
 use nalgebra::DMatrix;
 use rand::Rng;
-use rand_distr::{ChiSquared, Distribution, StandardNormal};
+use rand_distr::{ChiSquared, Distribution};
 
 /// A multivariate Student-t distribution T(mu, Sigma, nu) with location `mu`,
 /// scale matrix `Sigma = L L^T` (held as its Cholesky factor) and real degrees
@@ -70,20 +73,7 @@ impl MvStudentT {
                  for the normal limit (dof = infinity) use MvNormal"
             )));
         }
-        if loc.is_empty() {
-            return Err(Error::input(
-                "the location is empty; a Student-t distribution needs dimension d >= 1",
-            ));
-        }
-        check_finite("the location", &loc)?;
-        if scale.dim() != loc.len() {
-            return Err(Error::input(format!(
-                "the location has length {} but the scale factor is {} x {}; give both the same dimension",
-                loc.len(),
-                scale.dim(),
-                scale.dim()
-            )));
-        }
+        check_location(["location", "a Student-t", "scale"], &loc, &scale)?;
         let d = loc.len() as f64;
         let log_norm = ln_gamma_ratio(0.5 * dof, 0.5 * d)
             - 0.5 * d * (dof.ln() + LN_PI)
@@ -176,22 +166,13 @@ impl MvStudentT {
     ///
     /// Errors: `out.len() != d` is [`Error::InvalidInput`] (and nothing is drawn).
     pub fn sample_into<R: Rng + ?Sized>(&self, rng: &mut R, out: &mut [f64]) -> Result<()> {
-        if out.len() != self.dim() {
-            return Err(Error::input(format!(
-                "the output buffer has length {} but the distribution has dimension {}",
-                out.len(),
-                self.dim()
-            )));
-        }
+        check_len("output buffer", out, self.dim())?;
         self.fill_sample(rng, out);
         Ok(())
     }
 
     fn fill_sample<R: Rng + ?Sized>(&self, rng: &mut R, out: &mut [f64]) {
-        for v in out.iter_mut() {
-            *v = StandardNormal.sample(rng);
-        }
-        mul_lower_in_place(&self.scale, out);
+        draw_correlated(&self.scale, rng, out);
         let u: f64 = self.chi2.sample(rng);
         // u > 0 almost surely; a u that underflows to 0 (possible only for tiny
         // nu) gives an infinite draw, which is the limit of the distribution's tail.

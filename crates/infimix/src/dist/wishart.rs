@@ -59,6 +59,7 @@ use crate::special::ln_mv_gamma;
 use nalgebra::DMatrix;
 use rand::Rng;
 use rand_distr::{ChiSquared, Distribution, StandardNormal};
+use std::marker::PhantomData;
 
 /// Validates `dof > d - 1` and builds the Bartlett diagonal samplers
 /// `chi2(nu - i)`, `i = 0..d-1`.
@@ -158,221 +159,84 @@ fn trace_inv_times_gram(a: &Cholesky, c: &Cholesky) -> f64 {
     tr
 }
 
-/// Factorises a point at which a matrix density is evaluated: a wrong shape,
-/// non-finite entries or asymmetry are errors, a symmetric matrix that is not
-/// positive definite is outside the support (`Ok(None)`).
-fn point_factor(x: &DMatrix<f64>, d: usize) -> Result<Option<Cholesky>> {
-    check_symmetric("matrix", x, d)?;
-    Ok(Cholesky::from_matrix(x).ok())
-}
-
 /// The Wishart distribution W(S, nu) with real degrees of freedom
 /// `nu > d - 1` (Murphy 2012, eq. 4.159), sampled by the Bartlett decomposition.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Wishart {
-    dof: f64,
-    scale: Cholesky,
-    chi2: Vec<ChiSquared<f64>>,
-    /// -(nu d / 2 ln 2 + ln Gamma_d(nu / 2) + nu / 2 ln|S|), cached.
-    log_norm: f64,
-}
-
-impl Wishart {
-    /// W(scale, dof) from a symmetric positive-definite scale matrix `S` and
-    /// real degrees of freedom `dof > d - 1`.
-    ///
-    /// Errors: a scale of the wrong shape, non-finite or asymmetric is
-    /// [`Error::InvalidInput`]; a scale that is not positive definite or
-    /// `dof <= d - 1` is [`Error::InvalidParameter`].
-    pub fn new(dof: f64, scale: &DMatrix<f64>) -> Result<Self> {
-        let chol = spd_cholesky("Wishart scale matrix", scale, scale.nrows())?;
-        Self::from_cholesky(dof, chol)
-    }
-
-    /// W(L L^T, dof) from the Cholesky factor `L` of the scale matrix.
-    ///
-    /// Errors: `dof <= d - 1` (or not finite) is [`Error::InvalidParameter`],
-    /// `d = 0` is [`Error::InvalidInput`].
-    pub fn from_cholesky(dof: f64, scale: Cholesky) -> Result<Self> {
-        let d = scale.dim();
-        let chi2 = bartlett_chi2("Wishart", dof, d)?;
-        let df = d as f64;
-        let log_norm = -(0.5 * dof * df * std::f64::consts::LN_2
-            + ln_mv_gamma(d, 0.5 * dof)
-            + 0.5 * dof * scale.log_det());
-        Ok(Wishart {
-            dof,
-            scale,
-            chi2,
-            log_norm,
-        })
-    }
-
-    /// The dimension `d`.
-    pub fn dim(&self) -> usize {
-        self.scale.dim()
-    }
-
-    /// The degrees of freedom `nu`.
-    pub fn dof(&self) -> f64 {
-        self.dof
-    }
-
-    /// The Cholesky factor `L` of the scale matrix `S`.
-    pub fn scale_cholesky(&self) -> &Cholesky {
-        &self.scale
-    }
-
-    /// The scale matrix `S = L L^T`.
-    pub fn scale(&self) -> DMatrix<f64> {
-        self.scale.reconstruct()
-    }
-
-    /// The mean `nu S`.
-    pub fn mean(&self) -> DMatrix<f64> {
-        self.scale.reconstruct() * self.dof
-    }
-
-    /// One draw's lower-triangular Cholesky factor `F = L A` (Bartlett: `A`
-    /// as in the module docs), so that `F F^T ~ W(S, nu)`.
-    pub fn sample_factor<R: Rng + ?Sized>(&self, rng: &mut R) -> DMatrix<f64> {
-        let a = bartlett_lower(&self.chi2, rng);
-        lower_times_lower(self.scale.as_slice(), &a, self.dim())
-    }
-
-    /// One draw `X = L A A^T L^T ~ W(S, nu)` (exactly symmetric).
-    ///
-    /// When `nu - d + 1` is tiny (below about 0.05) the smallest Bartlett
-    /// chi-square draw can underflow to 0 in double precision, and the draw is
-    /// then singular; [`Wishart::sample_with_cholesky`] reports it as an error.
-    pub fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> DMatrix<f64> {
-        gram_lower(&self.sample_factor(rng))
-    }
-
-    /// One draw `X` and its Cholesky factor `L A` (taken from the Bartlett
-    /// construction, not refactorised); the same draw as [`Wishart::sample`]
-    /// for the same generator state.
-    ///
-    /// Errors: [`Error::Numerical`] if the draw is numerically singular (see
-    /// [`Wishart::sample`]).
-    pub fn sample_with_cholesky<R: Rng + ?Sized>(
-        &self,
-        rng: &mut R,
-    ) -> Result<(DMatrix<f64>, Cholesky)> {
-        let f = self.sample_factor(rng);
-        let c = factor_of(&f, "Wishart")?;
-        Ok((gram_lower(&f), c))
-    }
-
-    /// ln Wi(X | S, nu) (Murphy 2012, eq. 4.159):
-    /// `(nu - d - 1)/2 ln|X| - tr(S^-1 X)/2 - nu d/2 ln 2 - ln Gamma_d(nu/2) - nu/2 ln|S|`.
-    ///
-    /// A symmetric `X` that is not positive definite is outside the support:
-    /// `-inf`. Errors: a wrong shape, non-finite entries or an asymmetric `X`
-    /// are [`Error::InvalidInput`].
-    pub fn log_pdf(&self, x: &DMatrix<f64>) -> Result<f64> {
-        match point_factor(x, self.dim())? {
-            None => Ok(f64::NEG_INFINITY),
-            Some(c) => self.log_pdf_cholesky(&c),
-        }
-    }
-
-    /// [`Wishart::log_pdf`] at `X = M M^T` given its Cholesky factor `M`.
-    ///
-    /// Errors: a factor of another dimension is [`Error::InvalidInput`].
-    pub fn log_pdf_cholesky(&self, x: &Cholesky) -> Result<f64> {
-        let d = self.dim();
-        if x.dim() != d {
-            return Err(Error::input(format!(
-                "the matrix is {0} x {0} but the Wishart distribution has dimension {d}",
-                x.dim()
-            )));
-        }
-        let tr = trace_inv_times_gram(&self.scale, x);
-        Ok(self.log_norm + 0.5 * (self.dof - d as f64 - 1.0) * x.log_det() - 0.5 * tr)
-    }
-}
-
-impl Distribution<DMatrix<f64>> for Wishart {
-    fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> DMatrix<f64> {
-        Wishart::sample(self, rng)
-    }
-}
+pub type Wishart = WishartFamily<Direct>;
 
 /// The inverse-Wishart distribution IW(Psi, nu) with real degrees of freedom
 /// `nu > d - 1` (Murphy 2012, eq. 4.165, scale parameterisation: see the
 /// module docs): `Sigma ~ IW(Psi, nu)` iff `Sigma^-1 ~ W(Psi^-1, nu)`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct InverseWishart {
-    dof: f64,
-    scale: Cholesky,
-    chi2: Vec<ChiSquared<f64>>,
-    /// nu / 2 ln|Psi| - nu d / 2 ln 2 - ln Gamma_d(nu / 2), cached.
-    log_norm: f64,
+pub type InverseWishart = WishartFamily<Inverse>;
+
+/// Marks a [`WishartFamily`] as the Wishart W(S, nu): a draw is `X = L A A^T L^T`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Direct {}
+
+/// Marks a [`WishartFamily`] as the inverse-Wishart IW(Psi, nu): a draw is
+/// `Sigma = C U^-T U^-1 C^T` (`U` the reversed Bartlett factor of the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Inverse {}
+
+mod kind {
+    use super::WishartFamily;
+    use crate::linalg::Cholesky;
+
+    /// What tells the Wishart and the inverse-Wishart apart (sealed: [`super::Direct`]
+    /// and [`super::Inverse`] only).
+    pub trait Kind: Sized {
+        /// The law's name in messages: "Wishart" or "inverse-Wishart".
+        const NAME: &'static str;
+        /// The cached log normaliser for `dof` and the scale's factor.
+        fn log_norm(dof: f64, scale: &Cholesky) -> f64;
+        /// The lower-triangular factor (row-major `d x d`) that the scale's
+        /// factor multiplies to give a draw's factor, from the Bartlett factor `a`.
+        fn draw_factor(a: Vec<f64>, d: usize) -> Vec<f64>;
+        /// The log density at the point with factor `x` (of the law's dimension).
+        fn log_pdf(law: &WishartFamily<Self>, x: &Cholesky) -> f64;
+    }
 }
 
-impl InverseWishart {
-    /// IW(scale, dof) from a symmetric positive-definite scale matrix `Psi`
-    /// and real degrees of freedom `dof > d - 1`.
-    ///
-    /// Errors: a scale of the wrong shape, non-finite or asymmetric is
-    /// [`Error::InvalidInput`]; a scale that is not positive definite or
-    /// `dof <= d - 1` is [`Error::InvalidParameter`].
-    pub fn new(dof: f64, scale: &DMatrix<f64>) -> Result<Self> {
-        let chol = spd_cholesky("inverse-Wishart scale matrix", scale, scale.nrows())?;
-        Self::from_cholesky(dof, chol)
-    }
+use kind::Kind;
 
-    /// IW(C C^T, dof) from the Cholesky factor `C` of the scale matrix.
-    ///
-    /// Errors: `dof <= d - 1` (or not finite) is [`Error::InvalidParameter`],
-    /// `d = 0` is [`Error::InvalidInput`].
-    pub fn from_cholesky(dof: f64, scale: Cholesky) -> Result<Self> {
+impl Kind for Direct {
+    const NAME: &'static str = "Wishart";
+
+    /// `-(nu d / 2 ln 2 + ln Gamma_d(nu / 2) + nu / 2 ln|S|)`.
+    fn log_norm(dof: f64, scale: &Cholesky) -> f64 {
         let d = scale.dim();
-        let chi2 = bartlett_chi2("inverse-Wishart", dof, d)?;
         let df = d as f64;
-        let log_norm = 0.5 * dof * scale.log_det()
+        -(0.5 * dof * df * std::f64::consts::LN_2
+            + ln_mv_gamma(d, 0.5 * dof)
+            + 0.5 * dof * scale.log_det())
+    }
+
+    /// `A` itself: `F = L A`.
+    fn draw_factor(a: Vec<f64>, _d: usize) -> Vec<f64> {
+        a
+    }
+
+    /// `(nu - d - 1)/2 ln|X| - tr(S^-1 X)/2` plus the normaliser.
+    fn log_pdf(law: &Wishart, x: &Cholesky) -> f64 {
+        let d = law.dim();
+        let tr = trace_inv_times_gram(&law.scale, x);
+        law.log_norm + 0.5 * (law.dof - d as f64 - 1.0) * x.log_det() - 0.5 * tr
+    }
+}
+
+impl Kind for Inverse {
+    const NAME: &'static str = "inverse-Wishart";
+
+    /// `nu / 2 ln|Psi| - nu d / 2 ln 2 - ln Gamma_d(nu / 2)`.
+    fn log_norm(dof: f64, scale: &Cholesky) -> f64 {
+        let d = scale.dim();
+        let df = d as f64;
+        0.5 * dof * scale.log_det()
             - 0.5 * dof * df * std::f64::consts::LN_2
-            - ln_mv_gamma(d, 0.5 * dof);
-        Ok(InverseWishart {
-            dof,
-            scale,
-            chi2,
-            log_norm,
-        })
+            - ln_mv_gamma(d, 0.5 * dof)
     }
 
-    /// The dimension `d`.
-    pub fn dim(&self) -> usize {
-        self.scale.dim()
-    }
-
-    /// The degrees of freedom `nu`.
-    pub fn dof(&self) -> f64 {
-        self.dof
-    }
-
-    /// The Cholesky factor `C` of the scale matrix `Psi`.
-    pub fn scale_cholesky(&self) -> &Cholesky {
-        &self.scale
-    }
-
-    /// The scale matrix `Psi = C C^T`.
-    pub fn scale(&self) -> DMatrix<f64> {
-        self.scale.reconstruct()
-    }
-
-    /// The mean `Psi / (nu - d - 1)`, or `None` when `nu <= d + 1` and it is infinite.
-    pub fn mean(&self) -> Option<DMatrix<f64>> {
-        let k = self.dof - self.dim() as f64 - 1.0;
-        (k > 0.0).then(|| self.scale.reconstruct() / k)
-    }
-
-    /// One draw's lower-triangular Cholesky factor `F = C U^-T` (`U` the
-    /// reversed Bartlett factor of the module docs), so that `F F^T ~ IW(Psi, nu)`.
-    pub fn sample_factor<R: Rng + ?Sized>(&self, rng: &mut R) -> DMatrix<f64> {
-        let d = self.dim();
-        let a = bartlett_lower(&self.chi2, rng);
+    /// `V = U^-T`: `F = C V`.
+    fn draw_factor(a: Vec<f64>, d: usize) -> Vec<f64> {
         // T = U^T with U = P A P: T_ij = U_ji = A_{d-1-j, d-1-i}, lower triangular.
         let t = |i: usize, j: usize| a[(d - 1 - j) * d + (d - 1 - i)];
         // V = T^-1 (lower triangular), column by column by forward substitution.
@@ -384,68 +248,180 @@ impl InverseWishart {
                 v[i * d + j] = -s / t(i, i);
             }
         }
-        lower_times_lower(self.scale.as_slice(), &v, d)
+        v
     }
 
-    /// One draw `Sigma = C U^-T U^-1 C^T ~ IW(Psi, nu)` (exactly symmetric).
+    /// `-(nu + d + 1)/2 ln|Sigma| - tr(Psi Sigma^-1)/2` plus the normaliser.
+    fn log_pdf(law: &InverseWishart, sigma: &Cholesky) -> f64 {
+        let d = law.dim();
+        let tr = trace_inv_times_gram(sigma, &law.scale);
+        law.log_norm - 0.5 * (law.dof + d as f64 + 1.0) * sigma.log_det() - 0.5 * tr
+    }
+}
+
+/// The Wishart ([`Wishart`], `K = Direct`) or the inverse-Wishart
+/// ([`InverseWishart`], `K = Inverse`) with real degrees of freedom `nu > d - 1`
+/// and the scale matrix (`S`, or `Psi`) held as its Cholesky factor (`L`, or
+/// `C`); both are sampled from the same Bartlett factor (see the module docs).
+#[derive(Debug, Clone, PartialEq)]
+pub struct WishartFamily<K> {
+    dof: f64,
+    scale: Cholesky,
+    chi2: Vec<ChiSquared<f64>>,
+    /// The log normaliser, cached: `-(nu d / 2 ln 2 + ln Gamma_d(nu / 2) + nu / 2 ln|S|)`
+    /// for the Wishart, `nu / 2 ln|Psi| - nu d / 2 ln 2 - ln Gamma_d(nu / 2)` for the
+    /// inverse-Wishart.
+    log_norm: f64,
+    kind: PhantomData<K>,
+}
+
+impl<K: Kind> WishartFamily<K> {
+    /// The law from a symmetric positive-definite scale matrix (`S`, or `Psi`)
+    /// and real degrees of freedom `dof > d - 1`.
+    ///
+    /// Errors: a scale of the wrong shape, non-finite or asymmetric is
+    /// [`Error::InvalidInput`]; a scale that is not positive definite or
+    /// `dof <= d - 1` is [`Error::InvalidParameter`].
+    pub fn new(dof: f64, scale: &DMatrix<f64>) -> Result<Self> {
+        let what = format!("{} scale matrix", K::NAME);
+        let chol = spd_cholesky(&what, scale, scale.nrows())?;
+        Self::from_cholesky(dof, chol)
+    }
+
+    /// The law from the Cholesky factor of the scale matrix (`S = L L^T`, or
+    /// `Psi = C C^T`).
+    ///
+    /// Errors: `dof <= d - 1` (or not finite) is [`Error::InvalidParameter`],
+    /// `d = 0` is [`Error::InvalidInput`].
+    pub fn from_cholesky(dof: f64, scale: Cholesky) -> Result<Self> {
+        let chi2 = bartlett_chi2(K::NAME, dof, scale.dim())?;
+        let log_norm = K::log_norm(dof, &scale);
+        Ok(WishartFamily {
+            dof,
+            scale,
+            chi2,
+            log_norm,
+            kind: PhantomData,
+        })
+    }
+
+    /// The dimension `d`.
+    pub fn dim(&self) -> usize {
+        self.scale.dim()
+    }
+
+    /// The degrees of freedom `nu`.
+    pub fn dof(&self) -> f64 {
+        self.dof
+    }
+
+    /// The Cholesky factor (`L`, or `C`) of the scale matrix.
+    pub fn scale_cholesky(&self) -> &Cholesky {
+        &self.scale
+    }
+
+    /// The scale matrix (`S = L L^T`, or `Psi = C C^T`).
+    pub fn scale(&self) -> DMatrix<f64> {
+        self.scale.reconstruct()
+    }
+
+    /// One draw's lower-triangular Cholesky factor `F`: `L A` for the Wishart,
+    /// `C U^-T` for the inverse-Wishart (`A` the Bartlett factor and `U` the
+    /// reversed one, as in the module docs), so that `F F^T` is a draw.
+    pub fn sample_factor<R: Rng + ?Sized>(&self, rng: &mut R) -> DMatrix<f64> {
+        let d = self.dim();
+        let a = bartlett_lower(&self.chi2, rng);
+        lower_times_lower(self.scale.as_slice(), &K::draw_factor(a, d), d)
+    }
+
+    /// One draw `F F^T` (exactly symmetric): `X = L A A^T L^T ~ W(S, nu)`, or
+    /// `Sigma = C U^-T U^-1 C^T ~ IW(Psi, nu)`.
     ///
     /// When `nu - d + 1` is tiny (below about 0.05) the smallest Bartlett
-    /// chi-square draw can underflow to 0 in double precision, and the draw
-    /// then has infinite or NaN entries (the law really puts mass on nearly
-    /// singular `Sigma^-1`); [`InverseWishart::sample_with_cholesky`] reports
-    /// such a draw as an error instead.
+    /// chi-square draw can underflow to 0 in double precision: a Wishart draw
+    /// is then singular, an inverse-Wishart draw has infinite or NaN entries
+    /// (the law really puts mass on nearly singular `Sigma^-1`);
+    /// [`WishartFamily::sample_with_cholesky`] reports such a draw as an error.
     pub fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> DMatrix<f64> {
         gram_lower(&self.sample_factor(rng))
     }
 
-    /// One draw `Sigma` and its Cholesky factor `C U^-T` (taken from the
-    /// Bartlett construction, not refactorised; for sampling a
-    /// normal-inverse-Wishart, `mu | Sigma ~ N(m, Sigma / kappa)`); the same
-    /// draw as [`InverseWishart::sample`] for the same generator state.
+    /// One draw's factor [`WishartFamily::sample_factor`] as a [`Cholesky`]
+    /// (not refactorised; for sampling a normal-inverse-Wishart,
+    /// `mu | Sigma ~ N(m, Sigma / kappa)`).
     ///
     /// Errors: [`Error::Numerical`] if the draw is numerically singular or
-    /// infinite (see [`InverseWishart::sample`]).
+    /// infinite (see [`WishartFamily::sample`]).
+    pub fn sample_cholesky<R: Rng + ?Sized>(&self, rng: &mut R) -> Result<Cholesky> {
+        factor_of(&self.sample_factor(rng), K::NAME)
+    }
+
+    /// One draw and its Cholesky factor (taken from the Bartlett construction,
+    /// not refactorised); the same draw as [`WishartFamily::sample`] for the
+    /// same generator state.
+    ///
+    /// Errors: [`Error::Numerical`] if the draw is numerically singular or
+    /// infinite (see [`WishartFamily::sample`]).
     pub fn sample_with_cholesky<R: Rng + ?Sized>(
         &self,
         rng: &mut R,
     ) -> Result<(DMatrix<f64>, Cholesky)> {
         let f = self.sample_factor(rng);
-        let c = factor_of(&f, "inverse-Wishart")?;
+        let c = factor_of(&f, K::NAME)?;
         Ok((gram_lower(&f), c))
     }
 
-    /// ln IW(Sigma | Psi, nu) (Murphy 2012, eq. 4.165, scale form):
+    /// The log density at a symmetric matrix: ln Wi(X | S, nu) (Murphy 2012,
+    /// eq. 4.159),
+    /// `(nu - d - 1)/2 ln|X| - tr(S^-1 X)/2 - nu d/2 ln 2 - ln Gamma_d(nu/2) - nu/2 ln|S|`,
+    /// or ln IW(Sigma | Psi, nu) (Murphy 2012, eq. 4.165, scale form),
     /// `nu/2 ln|Psi| - nu d/2 ln 2 - ln Gamma_d(nu/2) - (nu + d + 1)/2 ln|Sigma| - tr(Psi Sigma^-1)/2`.
     ///
-    /// A symmetric `Sigma` that is not positive definite is outside the
+    /// A symmetric matrix that is not positive definite is outside the
     /// support: `-inf`. Errors: a wrong shape, non-finite entries or an
-    /// asymmetric `Sigma` are [`Error::InvalidInput`].
-    pub fn log_pdf(&self, sigma: &DMatrix<f64>) -> Result<f64> {
-        match point_factor(sigma, self.dim())? {
-            None => Ok(f64::NEG_INFINITY),
-            Some(c) => self.log_pdf_cholesky(&c),
+    /// asymmetric matrix are [`Error::InvalidInput`].
+    pub fn log_pdf(&self, x: &DMatrix<f64>) -> Result<f64> {
+        check_symmetric("matrix", x, self.dim())?;
+        match Cholesky::from_matrix(x) {
+            Err(_) => Ok(f64::NEG_INFINITY),
+            Ok(c) => self.log_pdf_cholesky(&c),
         }
     }
 
-    /// [`InverseWishart::log_pdf`] at `Sigma = M M^T` given its Cholesky factor `M`.
+    /// [`WishartFamily::log_pdf`] at `M M^T` given its Cholesky factor `M`.
     ///
     /// Errors: a factor of another dimension is [`Error::InvalidInput`].
-    pub fn log_pdf_cholesky(&self, sigma: &Cholesky) -> Result<f64> {
+    pub fn log_pdf_cholesky(&self, x: &Cholesky) -> Result<f64> {
         let d = self.dim();
-        if sigma.dim() != d {
+        if x.dim() != d {
             return Err(Error::input(format!(
-                "the matrix is {0} x {0} but the inverse-Wishart distribution has dimension {d}",
-                sigma.dim()
+                "the matrix is {0} x {0} but the {1} distribution has dimension {d}",
+                x.dim(),
+                K::NAME
             )));
         }
-        let tr = trace_inv_times_gram(sigma, &self.scale);
-        Ok(self.log_norm - 0.5 * (self.dof + d as f64 + 1.0) * sigma.log_det() - 0.5 * tr)
+        Ok(K::log_pdf(self, x))
     }
 }
 
-impl Distribution<DMatrix<f64>> for InverseWishart {
+impl Wishart {
+    /// The mean `nu S`.
+    pub fn mean(&self) -> DMatrix<f64> {
+        self.scale.reconstruct() * self.dof
+    }
+}
+
+impl InverseWishart {
+    /// The mean `Psi / (nu - d - 1)`, or `None` when `nu <= d + 1` and it is infinite.
+    pub fn mean(&self) -> Option<DMatrix<f64>> {
+        let k = self.dof - self.dim() as f64 - 1.0;
+        (k > 0.0).then(|| self.scale.reconstruct() / k)
+    }
+}
+
+impl<K: Kind> Distribution<DMatrix<f64>> for WishartFamily<K> {
     fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> DMatrix<f64> {
-        InverseWishart::sample(self, rng)
+        WishartFamily::sample(self, rng)
     }
 }
 

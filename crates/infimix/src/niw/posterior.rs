@@ -47,9 +47,7 @@ impl NiwPosterior {
         let d = self.d;
         let scale = Cholesky::new(&self.psi_n, d)?;
         let iw = crate::dist::wishart::InverseWishart::from_cholesky(self.nu_n, scale)?;
-        let f = iw.sample_factor(rng);
-        // Row-major copy of the lower factor F (F F^T = Sigma).
-        let chol = Cholesky::from_factor(f.transpose().as_slice().to_vec(), d)?;
+        let chol = iw.sample_cholesky(rng)?;
         let z: Vec<f64> = (0..d).map(|_| StandardNormal.sample(rng)).collect();
         let mut fz = vec![0.0; d];
         chol.mul_lower(&z, &mut fz);
