@@ -160,13 +160,7 @@ impl RepsDual {
         check_finite("rewards", rewards)?;
         let r_max = rewards.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let r_min = rewards.iter().copied().fold(f64::INFINITY, f64::min);
-        let range = r_max - r_min;
-        if !range.is_finite() {
-            return Err(Error::input(format!(
-                "the rewards span [{r_min:e}, {r_max:e}], a range that overflows f64; \
-                 rescale the rewards"
-            )));
-        }
+        let range = reward_range(r_min, r_max)?;
         let (scale, r) = if range == 0.0 {
             (1.0, vec![0.0; rewards.len()])
         } else {
@@ -306,11 +300,7 @@ impl RepsDual {
     /// temperature with `KL(p || u) = epsilon` and its weights, or the greedy
     /// limit when `epsilon >= ln(N / M)` (see the module documentation).
     pub fn solve(&self, epsilon: f64) -> Result<RepsSolution> {
-        if !(epsilon.is_finite() && epsilon > 0.0) {
-            return Err(Error::param(format!(
-                "the KL bound epsilon must be a positive finite number, got {epsilon}"
-            )));
-        }
+        check_kl_bound(epsilon)?;
         if epsilon >= self.max_kl() {
             return Ok(self.greedy());
         }
@@ -328,10 +318,8 @@ impl RepsDual {
         if !s.is_finite() {
             s = 0.0;
         }
-        let mut lo = f64::NEG_INFINITY; // phi(lo) < 0: KL too large, eta too small
-        let mut hi = f64::INFINITY; // phi(hi) > 0: KL too small, eta too large
+        let mut bracket = NewtonBracket::new();
         let mut best: Option<(f64, f64)> = None; // (|KL - eps|, s)
-        let mut last_step = f64::INFINITY;
         for it in 1..=MAX_DUAL_ITERATIONS {
             let m = self.moments(s);
             let kl = (m.mean_scaled - m.log_mean).max(0.0);
@@ -343,34 +331,10 @@ impl RepsDual {
             if err <= tol {
                 return Ok(self.solution_at(s, it));
             }
-            if phi < 0.0 {
-                lo = s;
-            } else {
-                hi = s;
-            }
             // Newton step on phi(s) = epsilon - KL(e^s), phi'(s) = Var_p(r / eta).
-            let step = -phi / m.var_scaled;
-            let mut next = if step.is_finite() {
-                s + step.clamp(-8.0, 8.0)
-            } else if phi < 0.0 {
-                s + 8.0
-            } else {
-                s - 8.0
+            let Some(mut next) = bracket.next(s, phi, m.var_scaled) else {
+                break;
             };
-            if lo.is_finite() && hi.is_finite() {
-                if hi - lo <= 4.0 * f64::EPSILON * hi.abs().max(lo.abs()).max(1.0) {
-                    // The bracket is at floating-point resolution.
-                    break;
-                }
-                // Safeguard (as in Numerical Recipes' rtsafe): bisect when Newton
-                // leaves the bracket or does not at least halve the previous step,
-                // which stops Newton from ping-ponging across a bend of KL(s).
-                let slow = (next - s).abs() > 0.5 * last_step.abs();
-                if !(next > lo && next < hi) || slow {
-                    next = 0.5 * (lo + hi);
-                }
-            }
-            last_step = next - s;
             if next < S_MIN {
                 if s == S_MIN {
                     // Even at the smallest temperature KL < epsilon: epsilon is
@@ -466,12 +430,88 @@ impl RepsDual {
 /// [`Error::InvalidInput`]; `epsilon <= 0` or non-finite is
 /// [`Error::InvalidParameter`].
 pub fn solve_reps(rewards: &[f64], epsilon: f64) -> Result<RepsSolution> {
-    if !(epsilon.is_finite() && epsilon > 0.0) {
-        return Err(Error::param(format!(
+    check_kl_bound(epsilon)?;
+    RepsDual::new(rewards)?.solve(epsilon)
+}
+
+/// The error unless the KL bound `epsilon` of a dual is finite and `> 0`.
+pub(crate) fn check_kl_bound(epsilon: f64) -> Result<()> {
+    if epsilon.is_finite() && epsilon > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::param(format!(
             "the KL bound epsilon must be a positive finite number, got {epsilon}"
+        )))
+    }
+}
+
+/// `max R - min R`, or the error when that range overflows.
+pub(crate) fn reward_range(r_min: f64, r_max: f64) -> Result<f64> {
+    let range = r_max - r_min;
+    if !range.is_finite() {
+        return Err(Error::input(format!(
+            "the rewards span [{r_min:e}, {r_max:e}], a range that overflows f64; \
+             rescale the rewards"
         )));
     }
-    RepsDual::new(rewards)?.solve(epsilon)
+    Ok(range)
+}
+
+/// The safeguarded Newton iteration on the root of `phi(s) = epsilon - KL(e^s)`
+/// in `s = ln eta` (`phi` increases with `s`) that the REPS and HiREPS duals
+/// share: the bracket `[lo, hi]` with `phi(lo) < 0 < phi(hi)` seen so far and
+/// the last step.
+pub(crate) struct NewtonBracket {
+    /// `phi(lo) < 0`: KL too large, eta too small.
+    lo: f64,
+    /// `phi(hi) > 0`: KL too small, eta too large.
+    hi: f64,
+    last_step: f64,
+}
+
+impl NewtonBracket {
+    /// No bracket yet.
+    pub(crate) fn new() -> Self {
+        NewtonBracket {
+            lo: f64::NEG_INFINITY,
+            hi: f64::INFINITY,
+            last_step: f64::INFINITY,
+        }
+    }
+
+    /// The iterate after `s`, where `phi(s) = phi` and `phi'(s) = slope`: the
+    /// Newton step, clamped to `[-8, 8]` (8 towards the root when it is not
+    /// finite), replaced by bisection once the root is bracketed if it leaves
+    /// the bracket or does not at least halve the previous step (as in
+    /// Numerical Recipes' rtsafe, which stops Newton from ping-ponging across a
+    /// bend of KL(s)). `None` when the bracket is at floating-point resolution.
+    pub(crate) fn next(&mut self, s: f64, phi: f64, slope: f64) -> Option<f64> {
+        if phi < 0.0 {
+            self.lo = s;
+        } else {
+            self.hi = s;
+        }
+        let (lo, hi) = (self.lo, self.hi);
+        let step = -phi / slope;
+        let mut next = if step.is_finite() {
+            s + step.clamp(-8.0, 8.0)
+        } else if phi < 0.0 {
+            s + 8.0
+        } else {
+            s - 8.0
+        };
+        if lo.is_finite() && hi.is_finite() {
+            if hi - lo <= 4.0 * f64::EPSILON * hi.abs().max(lo.abs()).max(1.0) {
+                return None;
+            }
+            let slow = (next - s).abs() > 0.5 * self.last_step.abs();
+            if !(next > lo && next < hi) || slow {
+                next = 0.5 * (lo + hi);
+            }
+        }
+        self.last_step = next - s;
+        Some(next)
+    }
 }
 
 /// A Gaussian fitted to weighted samples.

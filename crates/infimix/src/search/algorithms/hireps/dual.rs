@@ -90,7 +90,7 @@
 //! `|H - kappa| <= 1e-9 max(kappa, 1e-3)`.
 
 use crate::error::{Error, Result};
-use crate::search::reps::RepsRegime;
+use crate::search::reps::{NewtonBracket, RepsRegime, check_kl_bound, reward_range};
 
 /// Relative tolerance of the KL bound.
 const KL_TOL: f64 = 1e-10;
@@ -190,6 +190,32 @@ struct Inner {
     iterations: usize,
 }
 
+/// The outer iterations of [`HiRepsDual::solve`] along the path `xi -> eta(xi)`:
+/// each inner problem starts from the last solved `ln eta`.
+struct Path<'a> {
+    dual: &'a HiRepsDual,
+    epsilon: f64,
+    /// The last solved `ln eta`.
+    s_prev: Option<f64>,
+    /// Inner iterations so far.
+    iterations: usize,
+    /// Outer iterations so far.
+    outer: usize,
+}
+
+impl Path<'_> {
+    /// One outer iteration: the values `X` at `xi`, the inner solution there
+    /// and its entropy `H(xi)`.
+    fn at(&mut self, xi: f64) -> Result<(Vec<f64>, Inner, f64)> {
+        self.outer += 1;
+        let x = self.dual.x(xi);
+        let inn = self.dual.inner(&x, self.epsilon, self.s_prev)?;
+        self.iterations += inn.iterations;
+        self.s_prev = inn.s.or(self.s_prev);
+        Ok((x, inn, -inn.m.mean_a))
+    }
+}
+
 fn log_sum_exp(v: impl Iterator<Item = f64> + Clone) -> f64 {
     let m = v.clone().fold(f64::NEG_INFINITY, f64::max);
     if m == f64::NEG_INFINITY {
@@ -247,13 +273,7 @@ impl HiRepsDual {
             .iter()
             .map(|&j| rewards[j])
             .fold(f64::INFINITY, f64::min);
-        let range = r_max - r_min;
-        if !range.is_finite() {
-            return Err(Error::input(format!(
-                "the rewards span [{r_min:e}, {r_max:e}], a range that overflows f64; \
-                 rescale the rewards"
-            )));
-        }
+        let range = reward_range(r_min, r_max)?;
         let scale = if range > 0.0 { range } else { 1.0 };
         let r = index
             .iter()
@@ -422,8 +442,7 @@ impl HiRepsDual {
             ln_range
         };
         let tol = KL_TOL * epsilon;
-        let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
-        let mut last_step = f64::INFINITY;
+        let mut bracket = NewtonBracket::new();
         let mut best: Option<(f64, f64, Moments)> = None;
         for it in 1..=MAX_ITER {
             let beta = (-s).exp();
@@ -440,29 +459,9 @@ impl HiRepsDual {
                     iterations: it,
                 });
             }
-            if phi < 0.0 {
-                lo = s;
-            } else {
-                hi = s;
-            }
-            let step = -phi / m.var_bx;
-            let mut next = if step.is_finite() {
-                s + step.clamp(-8.0, 8.0)
-            } else if phi < 0.0 {
-                s + 8.0
-            } else {
-                s - 8.0
+            let Some(mut next) = bracket.next(s, phi, m.var_bx) else {
+                break;
             };
-            if lo.is_finite() && hi.is_finite() {
-                if hi - lo <= 4.0 * f64::EPSILON * hi.abs().max(lo.abs()).max(1.0) {
-                    break;
-                }
-                let slow = (next - s).abs() > 0.5 * last_step.abs();
-                if !(next > lo && next < hi) || slow {
-                    next = 0.5 * (lo + hi);
-                }
-            }
-            last_step = next - s;
             if next <= s_min {
                 if s == s_min {
                     // KL < epsilon even at the smallest temperature: the greedy limit.
@@ -572,11 +571,7 @@ impl HiRepsDual {
     /// Minimises the dual for the KL bound `epsilon > 0` and, when given, the
     /// entropy bound `kappa >= 0` (see the module documentation for the regimes).
     pub fn solve(&self, epsilon: f64, kappa: Option<f64>) -> Result<HiRepsSolution> {
-        if !(epsilon.is_finite() && epsilon > 0.0) {
-            return Err(Error::param(format!(
-                "the KL bound epsilon must be a positive finite number, got {epsilon}"
-            )));
-        }
+        check_kl_bound(epsilon)?;
         if let Some(k) = kappa
             && !(k.is_finite() && k >= 0.0)
         {
@@ -588,28 +583,25 @@ impl HiRepsDual {
         let x0 = self.x(0.0);
         let at0 = self.inner(&x0, epsilon, None)?;
         let h0 = -at0.m.mean_a;
-        let Some(kappa) = kappa else {
-            return Ok(self.finish(
+        // The REPS update on the items (xi = 0) under the entropy bound `bound`.
+        let inactive = |bound: Option<f64>| {
+            let counts = (at0.iterations, 0);
+            self.finish(
                 0.0,
                 &x0,
                 at0,
-                None,
+                bound,
                 EntropyRegime::Inactive,
-                (at0.iterations, 0),
+                counts,
                 base_entropy,
-            ));
+            )
+        };
+        let Some(kappa) = kappa else {
+            return Ok(inactive(None));
         };
         let tol_h = H_TOL * kappa.max(1e-3);
         if h0 <= kappa + tol_h {
-            return Ok(self.finish(
-                0.0,
-                &x0,
-                at0,
-                Some(kappa),
-                EntropyRegime::Inactive,
-                (at0.iterations, 0),
-                base_entropy,
-            ));
+            return Ok(inactive(Some(kappa)));
         }
         // The least reachable entropy: the limit xi -> inf (values a only).
         let h_inf = -self.inner(&self.a, epsilon, None)?.m.mean_a;
@@ -619,30 +611,25 @@ impl HiRepsDual {
             (h_inf + RELAX * (h0 - h_inf), EntropyRegime::Relaxed)
         };
         let tol_h = H_TOL * target.max(1e-3);
-        let mut iterations = at0.iterations;
+        let mut path = Path {
+            dual: self,
+            epsilon,
+            s_prev: at0.s,
+            iterations: at0.iterations,
+            outer: 0,
+        };
+        let bounded = |xi: f64, x: &[f64], inn: Inner, path: &Path| {
+            let counts = (path.iterations, path.outer);
+            self.finish(xi, x, inn, Some(target), regime, counts, base_entropy)
+        };
         // Bracket: H(lo) > target > H(hi).
         let (mut lo, mut hi) = (0.0f64, f64::NAN);
-        let mut s_prev = at0.s;
         let mut xi = 1.0;
         let mut cur: Option<(f64, Inner)> = None;
-        let mut outer = 0;
         for _ in 0..400 {
-            outer += 1;
-            let x = self.x(xi);
-            let inn = self.inner(&x, epsilon, s_prev)?;
-            iterations += inn.iterations;
-            s_prev = inn.s.or(s_prev);
-            let h = -inn.m.mean_a;
+            let (x, inn, h) = path.at(xi)?;
             if (h - target).abs() <= tol_h {
-                return Ok(self.finish(
-                    xi,
-                    &x,
-                    inn,
-                    Some(target),
-                    regime,
-                    (iterations, outer),
-                    base_entropy,
-                ));
+                return Ok(bounded(xi, &x, inn, &path));
             }
             if h > target {
                 lo = xi;
@@ -690,22 +677,10 @@ impl HiRepsDual {
             }
             last_step = next - xi_c;
             xi_c = next;
-            outer += 1;
-            let x = self.x(xi_c);
-            inn_c = self.inner(&x, epsilon, s_prev)?;
-            iterations += inn_c.iterations;
-            s_prev = inn_c.s.or(s_prev);
-            let h = -inn_c.m.mean_a;
+            let (x, inn, h) = path.at(xi_c)?;
+            inn_c = inn;
             if (h - target).abs() <= tol_h {
-                return Ok(self.finish(
-                    xi_c,
-                    &x,
-                    inn_c,
-                    Some(target),
-                    regime,
-                    (iterations, outer),
-                    base_entropy,
-                ));
+                return Ok(bounded(xi_c, &x, inn_c, &path));
             }
             if h > target {
                 lo = xi_c;
@@ -717,16 +692,7 @@ impl HiRepsDual {
         // Not resolved to the tolerance: return the feasible end of the bracket
         // (KL = epsilon, H < target).
         let (xi_f, inn_f) = feasible;
-        let x = self.x(xi_f);
-        Ok(self.finish(
-            xi_f,
-            &x,
-            inn_f,
-            Some(target),
-            regime,
-            (iterations, outer),
-            base_entropy,
-        ))
+        Ok(bounded(xi_f, &self.x(xi_f), inn_f, &path))
     }
 
     #[allow(clippy::too_many_arguments)]
