@@ -199,6 +199,26 @@ impl IterationDiagnostics {
     }
 }
 
+/// Basic statistics of a batch of rewards for [`IterationDiagnostics`]:
+/// (mean, best, worst).
+pub fn reward_stats(rewards: &[f64]) -> (f64, f64, f64) {
+    let n = rewards.len() as f64;
+    let best = rewards.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let worst = rewards.iter().copied().fold(f64::INFINITY, f64::min);
+    (rewards.iter().sum::<f64>() / n, best, worst)
+}
+
+/// 1 for `true`, 0 for `false`, for [`IterationDiagnostics::extra`].
+pub fn flag(b: bool) -> f64 {
+    if b { 1.0 } else { 0.0 }
+}
+
+/// The pending batch for [`AskTell::tell`] (`pending` as the algorithm keeps
+/// it), or the error of a `tell` before `ask`.
+pub(crate) fn pending_batch<T>(pending: Option<T>) -> Result<T> {
+    pending.ok_or_else(|| Error::input("tell was called without a pending batch; call ask first"))
+}
+
 /// Checks a batch of rewards for [`AskTell::tell`]: exactly `expected` values,
 /// all finite. The error names the first bad sample index. Implementations
 /// call this before they change any state.

@@ -131,6 +131,21 @@ pub(crate) fn at_least(algo: &str, name: &str, v: usize, min: usize) -> Result<(
     }
 }
 
+/// The error unless the KL bound `epsilon` is below `ln n`, the largest KL
+/// divergence from uniform that the weights of `n` samples can have: at `ln n`
+/// the update puts all weight on the best sample and the search collapses.
+pub(crate) fn below_ln_n(algo: &str, epsilon: f64, n: usize) -> Result<()> {
+    let max_kl = (n as f64).ln();
+    if epsilon >= max_kl {
+        return Err(Error::param(format!(
+            "{algo}: epsilon = {epsilon} is at least ln(N) = {max_kl:.4} for N = {n} samples, \
+             the largest KL they can have; the update would put all weight on the best sample \
+             and collapse. Use a smaller epsilon or a larger population"
+        )));
+    }
+    Ok(())
+}
+
 /// The dimension of `bounds`, or the error when `params` were checked for another.
 pub(crate) fn check_dim<P>(
     algo: &str,

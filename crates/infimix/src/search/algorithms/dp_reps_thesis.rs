@@ -26,9 +26,11 @@ use crate::dpmm::mixture::Mixture;
 use crate::error::{Error, Result, check_finite};
 use crate::niw::NiwPrior;
 use crate::problems::Bounds;
-use crate::search::ask_tell::{AskTell, IterationDiagnostics, Solution, StopReason, check_rewards};
+use crate::search::ask_tell::{
+    AskTell, IterationDiagnostics, Solution, StopReason, check_rewards, pending_batch, reward_stats,
+};
 use crate::search::mixture_search::MixtureSearch;
-use crate::search::params::{Checked, check_dim};
+use crate::search::params::{Checked, at_least, check_dim, fraction, positive};
 use crate::search::reps::solve_reps;
 use rand::SeedableRng;
 use rand::rngs::ChaCha8Rng;
@@ -81,21 +83,12 @@ impl DpRepsThesisParams {
     /// (none depends on the dimension).
     pub fn validate(&self, d: usize) -> Result<Checked<Self>> {
         Concentration::Fixed(self.alpha_0).validate()?;
-        if !(self.epsilon > 0.0 && self.epsilon.is_finite()) {
-            return Err(Error::param(
-                "dp-reps-thesis: epsilon must be a finite number > 0",
-            ));
-        }
-        if self.samples < 2 || self.sweeps == 0 || self.iterations == 0 {
-            return Err(Error::param(
-                "dp-reps-thesis: samples must be at least 2, sweeps and iterations at least 1",
-            ));
-        }
-        if !(0.0..=1.0).contains(&self.min_solution_weight) {
-            return Err(Error::param(
-                "dp-reps-thesis: min_solution_weight must be a fraction in [0, 1]",
-            ));
-        }
+        const A: &str = "dp-reps-thesis";
+        positive(A, "epsilon", self.epsilon)?;
+        at_least(A, "samples", self.samples, 2)?;
+        at_least(A, "sweeps", self.sweeps, 1)?;
+        at_least(A, "iterations", self.iterations, 1)?;
+        fraction(A, "min_solution_weight", self.min_solution_weight)?;
         Ok(Checked::new(self.clone(), d))
     }
 }
@@ -173,11 +166,7 @@ impl AskTell for DpRepsThesis {
     }
 
     fn tell(&mut self, rewards: &[f64]) -> Result<IterationDiagnostics> {
-        let Some((labels, x)) = &self.pending else {
-            return Err(Error::input(
-                "tell was called without a pending batch; call ask first",
-            ));
-        };
+        let (labels, x) = pending_batch(self.pending.as_ref())?;
         check_rewards(rewards, x.len())?;
         let d = self.dim();
         let flat: Vec<f64> = x.iter().flatten().copied().collect();
@@ -229,12 +218,12 @@ impl AskTell for DpRepsThesis {
         self.pending = None;
         self.iteration += 1;
         self.evaluations += rewards.len();
-        let best = rewards.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let (mean_reward, best_reward, _) = reward_stats(rewards);
         Ok(IterationDiagnostics {
             iteration: self.iteration,
             evaluations: self.evaluations,
-            mean_reward: rewards.iter().sum::<f64>() / n,
-            best_reward: best,
+            mean_reward,
+            best_reward,
             components: k,
             eta: Some(sol.eta),
             kl: Some(sol.kl),

@@ -32,13 +32,14 @@
 //! the paper specifies and what was chosen here is in `docs/algorithm.md`,
 //! section "LaDiPS".
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::search::algorithms::hireps::dual::{EntropyRegime, HiRepsDual};
 use crate::search::algorithms::options::{
     Batch, OptionMixture, OptionRule, OptionSearch, OptionSettings, OptionsParams, PRUNE,
-    UpdateStats, flag,
+    UpdateStats, check_rule,
 };
-use crate::search::params::{Checked, ConvergenceParams};
+use crate::search::ask_tell::flag;
+use crate::search::params::{Checked, ConvergenceParams, fraction, positive};
 use serde::{Deserialize, Serialize};
 
 /// Hyperparameters of [`Ladips`]. Every field has a default; unknown fields are
@@ -104,30 +105,9 @@ impl LadipsParams {
     /// Checks the hyperparameters for dimension `d`: positive KL bounds,
     /// `kappa >= 0`, a gating floor in `[0, 1]`, the options and the tolerances.
     pub fn validate(&self, d: usize) -> Result<Checked<Self>> {
-        for (name, v) in [
-            ("epsilon", self.epsilon),
-            ("gating.epsilon", self.gating.epsilon),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(Error::param(format!(
-                    "ladips: {name} = {v}; a KL bound must be a positive finite number"
-                )));
-            }
-        }
-        if !(self.kappa.is_finite() && self.kappa >= 0.0) {
-            return Err(Error::param(format!(
-                "ladips: kappa = {}; the relative entropy bound must be a finite number >= 0",
-                self.kappa
-            )));
-        }
-        if !(0.0..=1.0).contains(&self.gating.floor) {
-            return Err(Error::param(format!(
-                "ladips: gating.floor = {}; it must lie in [0, 1] (default 0.5)",
-                self.gating.floor
-            )));
-        }
-        self.options.validate("ladips", d)?;
-        self.convergence.validate("ladips")?;
+        check_rule(self, self.epsilon, self.kappa, d)?;
+        positive(Self::NAME, "gating.epsilon", self.gating.epsilon)?;
+        fraction(Self::NAME, "gating.floor", self.gating.floor)?;
         Ok(Checked::new(self.clone(), d))
     }
 }

@@ -34,9 +34,10 @@ use crate::problems::Bounds;
 use crate::search::algorithms::reps::RepsParams;
 use crate::search::ask_tell::{
     AskTell, ComponentView, IterationDiagnostics, Solution, StopReason, check_rewards,
+    pending_batch, reward_stats,
 };
 use crate::search::gaussian::{GaussianSaved, GaussianSearch};
-use crate::search::params::{Checked, ConvergenceParams, check_dim};
+use crate::search::params::{Checked, ConvergenceParams, check_dim, non_negative, positive};
 use crate::search::reps::weighted_gaussian_fit;
 use crate::special::LN_2PI;
 use rand::rngs::ChaCha8Rng;
@@ -127,16 +128,8 @@ impl OptionsParams {
                 "{algo}: options.min_ess = {min_ess}; it must be a finite number >= 1"
             )));
         }
-        for (name, v) in [
-            ("options.ridge", self.ridge),
-            ("options.duplicate_radius", self.duplicate_radius),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(Error::param(format!(
-                    "{algo}: {name} = {v}; it must be a finite number > 0"
-                )));
-            }
-        }
+        positive(algo, "options.ridge", self.ridge)?;
+        positive(algo, "options.duplicate_radius", self.duplicate_radius)?;
         if let Some(s) = &self.std
             && s.len() != d
         {
@@ -186,6 +179,21 @@ pub trait OptionRule: Clone {
         batch: &Batch,
         rewards: &[f64],
     ) -> Result<(OptionMixture, UpdateStats)>;
+}
+
+/// What every [`OptionRule`] checks for dimension `d`: the KL bound
+/// `epsilon > 0` and the relative entropy bound `kappa >= 0` of its updates,
+/// its options and its convergence test.
+pub(crate) fn check_rule<R: OptionRule>(
+    rule: &R,
+    epsilon: f64,
+    kappa: f64,
+    d: usize,
+) -> Result<()> {
+    positive(R::NAME, "epsilon", epsilon)?;
+    non_negative(R::NAME, "kappa", kappa)?;
+    rule.options().validate(R::NAME, d)?;
+    rule.convergence().validate(R::NAME)
 }
 
 /// The diagnostics of one update of an [`OptionRule`].
@@ -381,11 +389,7 @@ impl<R: OptionRule + Send> AskTell for OptionSearch<R> {
     }
 
     fn tell(&mut self, rewards: &[f64]) -> Result<IterationDiagnostics> {
-        let Some(batch) = &self.pending else {
-            return Err(Error::input(
-                "tell was called without a pending batch; call ask first",
-            ));
-        };
+        let batch = pending_batch(self.pending.as_ref())?;
         check_rewards(rewards, batch.points.len())?;
         let (mut next, stats) =
             self.params
@@ -674,19 +678,6 @@ impl OptionMixture {
             .filter(|&&c| c > 0)
             .count()
     }
-}
-
-/// Basic statistics of a batch of rewards: (mean, best, worst).
-pub fn reward_stats(rewards: &[f64]) -> (f64, f64, f64) {
-    let n = rewards.len() as f64;
-    let best = rewards.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let worst = rewards.iter().copied().fold(f64::INFINITY, f64::min);
-    (rewards.iter().sum::<f64>() / n, best, worst)
-}
-
-/// 1 for `true`, 0 for `false`, for diagnostics.
-pub fn flag(b: bool) -> f64 {
-    if b { 1.0 } else { 0.0 }
 }
 
 /// The saved form of an [`OptionSearch`] (`hireps`, `ladips`) in state files

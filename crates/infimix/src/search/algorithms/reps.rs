@@ -16,9 +16,14 @@
 
 use crate::error::{Error, Result, check_finite};
 use crate::problems::Bounds;
-use crate::search::ask_tell::{AskTell, IterationDiagnostics, Solution, StopReason, check_rewards};
+use crate::search::ask_tell::{
+    AskTell, IterationDiagnostics, Solution, StopReason, check_rewards, flag, pending_batch,
+    reward_stats,
+};
 use crate::search::gaussian::{GaussianSaved, GaussianSearch};
-use crate::search::params::{Checked, ConvergenceParams, check_dim};
+use crate::search::params::{
+    Checked, ConvergenceParams, at_least, below_ln_n, check_dim, positive,
+};
 use crate::search::reps::{RepsRegime, solve_reps, weighted_gaussian_fit};
 use rand::SeedableRng;
 use rand::rngs::ChaCha8Rng;
@@ -112,35 +117,11 @@ impl RepsParams {
     /// dimension `d` (the mean is checked against the box when the run is built).
     pub fn validate(&self, d: usize) -> Result<Checked<Self>> {
         let population = self.population(d);
-        if population < 2 {
-            return Err(Error::param(format!(
-                "reps: population = {population}; REPS needs at least 2 samples per iteration \
-                 (the default is max(20, 2 d (d + 3)) = {})",
-                Self::default_population(d)
-            )));
-        }
-        let eps = self.epsilon;
-        if !(eps.is_finite() && eps > 0.0) {
-            return Err(Error::param(format!(
-                "reps: epsilon = {eps}; the KL bound must be a positive finite number (default 0.5)"
-            )));
-        }
-        let max_kl = (population as f64).ln();
-        if eps >= max_kl {
-            return Err(Error::param(format!(
-                "reps: epsilon = {eps} is at least ln(N) = {max_kl:.4} for N = {population} \
-                 samples, the largest KL they can have; REPS would put all weight on the best \
-                 sample and collapse. Use a smaller epsilon or a larger population"
-            )));
-        }
+        at_least("reps", "population", population, 2)?;
+        positive("reps", "epsilon", self.epsilon)?;
+        below_ln_n("reps", self.epsilon, population)?;
         self.convergence.validate("reps")?;
-        if !(self.ridge.is_finite() && self.ridge > 0.0) {
-            return Err(Error::param(format!(
-                "reps: ridge = {}; a positive finite ridge is needed to recover from a singular \
-                 covariance (default 1e-10)",
-                self.ridge
-            )));
-        }
+        positive("reps", "ridge", self.ridge)?;
         for (name, v) in [
             ("start.mean", &self.start.mean),
             ("start.std", &self.start.std),
@@ -279,11 +260,7 @@ impl AskTell for Reps {
     }
 
     fn tell(&mut self, rewards: &[f64]) -> Result<IterationDiagnostics> {
-        let Some(batch) = &self.pending else {
-            return Err(Error::input(
-                "tell was called without a pending batch; call ask first",
-            ));
-        };
+        let batch = pending_batch(self.pending.as_ref())?;
         check_rewards(rewards, batch.len())?;
         // Everything below is computed before any state changes.
         let sol = solve_reps(rewards, self.params.epsilon)?;
@@ -292,9 +269,7 @@ impl AskTell for Reps {
         let fit = weighted_gaussian_fit(&flat, d, &sol.weights, &self.ridge)?;
         let n = rewards.len();
         let weighted_reward: f64 = sol.weights.iter().zip(rewards).map(|(p, r)| p * r).sum();
-        let best = rewards.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        let worst = rewards.iter().copied().fold(f64::INFINITY, f64::min);
-        let mean_reward = rewards.iter().sum::<f64>() / n as f64;
+        let (mean_reward, best, worst) = reward_stats(rewards);
 
         self.dist.set(fit.mean, fit.cov, fit.chol)?;
         self.pending = None;
@@ -318,14 +293,7 @@ impl AskTell for Reps {
                 ("max_relative_std".into(), self.max_relative_std()),
                 ("dual_iterations".into(), sol.iterations as f64),
                 ("ridge_multiplier".into(), fit.ridge_multiplier),
-                (
-                    "greedy".into(),
-                    if sol.regime == RepsRegime::Greedy {
-                        1.0
-                    } else {
-                        0.0
-                    },
-                ),
+                ("greedy".into(), flag(sol.regime == RepsRegime::Greedy)),
             ],
         })
     }

@@ -56,11 +56,12 @@ mod subpolicy;
 pub use params::{DpRepsParams, ExplorationParams, MixtureParams, RetirementParams};
 pub use saved::DpRepsSaved;
 
-use crate::error::{Error, Result, check_finite};
+use crate::error::{Result, check_finite};
 use crate::linalg::euclidean as dist;
 use crate::problems::Bounds;
 use crate::search::ask_tell::{
     AskTell, ComponentView, IterationDiagnostics, Solution, StopReason, check_rewards,
+    pending_batch, reward_stats,
 };
 use crate::search::params::{Checked, check_dim};
 use explore::Candidate;
@@ -298,8 +299,7 @@ impl DpReps {
             }
         }
         let n = rewards.len();
-        let best = rewards.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        let mean_reward = rewards.iter().sum::<f64>() / n as f64;
+        let (mean_reward, best, _) = reward_stats(rewards);
         self.sub_policies = live;
         self.candidates = candidates;
         self.archive = archive;
@@ -378,11 +378,7 @@ impl AskTell for DpReps {
     }
 
     fn tell(&mut self, rewards: &[f64]) -> Result<IterationDiagnostics> {
-        let Some(batch) = self.pending.take() else {
-            return Err(Error::input(
-                "tell was called without a pending batch; call ask first",
-            ));
-        };
+        let batch = pending_batch(self.pending.take())?;
         // Work on a copy (without the batch, which is only read) so that an error
         // leaves the state exactly as it was.
         let result = check_rewards(rewards, batch.points.len())

@@ -31,12 +31,13 @@
 
 pub mod dual;
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::search::algorithms::options::{
     Batch, OptionMixture, OptionRule, OptionSearch, OptionSettings, OptionsParams, PRUNE,
-    UpdateStats, flag,
+    UpdateStats, check_rule,
 };
-use crate::search::params::{Checked, ConvergenceParams};
+use crate::search::ask_tell::flag;
+use crate::search::params::{Checked, ConvergenceParams, below_ln_n};
 use crate::search::reps::RepsRegime;
 use dual::{EntropyRegime, HiRepsDual};
 use serde::{Deserialize, Serialize};
@@ -84,30 +85,9 @@ impl HiRepsParams {
     /// `ln N` for the batch of `N = K lambda` samples, `kappa >= 0`, the options
     /// and the tolerances.
     pub fn validate(&self, d: usize) -> Result<Checked<Self>> {
-        let eps = self.epsilon;
-        if !(eps.is_finite() && eps > 0.0) {
-            return Err(Error::param(format!(
-                "hireps: epsilon = {eps}; the KL bound must be a positive finite number \
-                 (default 0.5)"
-            )));
-        }
-        if !(self.kappa.is_finite() && self.kappa >= 0.0) {
-            return Err(Error::param(format!(
-                "hireps: kappa = {}; the relative entropy bound must be a finite number >= 0 \
-                 (default 0.9)",
-                self.kappa
-            )));
-        }
-        self.options.validate("hireps", d)?;
-        self.convergence.validate("hireps")?;
+        check_rule(self, self.epsilon, self.kappa, d)?;
         let n = self.options.population(d) * self.options.k;
-        if eps >= (n as f64).ln() {
-            return Err(Error::param(format!(
-                "hireps: epsilon = {eps} is at least ln(N) = {:.4} for N = {n} samples; \
-                 the update would put all weight on the best sample. Use a smaller epsilon",
-                (n as f64).ln()
-            )));
-        }
+        below_ln_n(Self::NAME, self.epsilon, n)?;
         Ok(Checked::new(self.clone(), d))
     }
 }
