@@ -32,6 +32,21 @@ use crate::search::ask_tell::{AskTell, ComponentView, IterationDiagnostics, Solu
 use serde::{Deserialize, Serialize};
 use std::str::FromStr;
 
+/// `match $value` on the variants of [`AlgorithmParams`] or [`Algorithm`] (both
+/// have one per algorithm, of the same names), binding what the variant holds
+/// to `$x` in `$body`.
+macro_rules! each_variant {
+    ($enum:ident, $value:expr, $x:ident => $body:expr) => {
+        match $value {
+            $enum::DpReps($x) => $body,
+            $enum::DpRepsThesis($x) => $body,
+            $enum::Reps($x) => $body,
+            $enum::HiReps($x) => $body,
+            $enum::Ladips($x) => $body,
+        }
+    };
+}
+
 /// One name `--algo` accepts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct AlgorithmInfo {
@@ -216,33 +231,18 @@ impl AlgorithmParams {
     /// Checks the hyperparameters for a search box of dimension `d` (the
     /// defaults that depend on it resolved), as [`AlgorithmParams::build`] does.
     pub fn validate(&self, d: usize) -> Result<()> {
-        match self {
-            AlgorithmParams::DpReps(p) => p.validate(d).map(|_| ()),
-            AlgorithmParams::DpRepsThesis(p) => p.validate(d).map(|_| ()),
-            AlgorithmParams::Reps(p) => p.validate(d).map(|_| ()),
-            AlgorithmParams::HiReps(p) => p.validate(d).map(|_| ()),
-            AlgorithmParams::Ladips(p) => p.validate(d).map(|_| ()),
-        }
+        each_variant!(AlgorithmParams, self, p => p.validate(d).map(|_| ()))
     }
 
     /// The algorithm with these hyperparameters on `bounds`, its random numbers
     /// drawn from `seed` (the hyperparameters are validated here).
     pub fn build(&self, bounds: Bounds, seed: u64) -> Result<Algorithm> {
-        let d = bounds.dim();
         Ok(match self {
-            AlgorithmParams::DpReps(p) => {
-                Algorithm::DpReps(DpReps::new(p.validate(d)?, bounds, seed)?)
-            }
-            AlgorithmParams::DpRepsThesis(p) => {
-                Algorithm::DpRepsThesis(DpRepsThesis::new(p.validate(d)?, bounds, seed)?)
-            }
-            AlgorithmParams::Reps(p) => Algorithm::Reps(Reps::new(p.validate(d)?, bounds, seed)?),
-            AlgorithmParams::HiReps(p) => {
-                Algorithm::HiReps(HiReps::new(p.validate(d)?, bounds, seed)?)
-            }
-            AlgorithmParams::Ladips(p) => {
-                Algorithm::Ladips(Ladips::new(p.validate(d)?, bounds, seed)?)
-            }
+            AlgorithmParams::DpReps(p) => Algorithm::DpReps(p.build(bounds, seed)?),
+            AlgorithmParams::DpRepsThesis(p) => Algorithm::DpRepsThesis(p.build(bounds, seed)?),
+            AlgorithmParams::Reps(p) => Algorithm::Reps(p.build(bounds, seed)?),
+            AlgorithmParams::HiReps(p) => Algorithm::HiReps(p.build(bounds, seed)?),
+            AlgorithmParams::Ladips(p) => Algorithm::Ladips(p.build(bounds, seed)?),
         })
     }
 }
@@ -273,23 +273,11 @@ impl Algorithm {
     }
 
     fn inner(&self) -> &dyn AskTell {
-        match self {
-            Algorithm::DpReps(a) => a,
-            Algorithm::DpRepsThesis(a) => a,
-            Algorithm::Reps(a) => a,
-            Algorithm::HiReps(a) => a,
-            Algorithm::Ladips(a) => a,
-        }
+        each_variant!(Algorithm, self, a => a)
     }
 
     fn inner_mut(&mut self) -> &mut dyn AskTell {
-        match self {
-            Algorithm::DpReps(a) => a,
-            Algorithm::DpRepsThesis(a) => a,
-            Algorithm::Reps(a) => a,
-            Algorithm::HiReps(a) => a,
-            Algorithm::Ladips(a) => a,
-        }
+        each_variant!(Algorithm, self, a => a)
     }
 }
 
