@@ -214,9 +214,6 @@ impl Problem for ArmReach {
     fn name(&self) -> String {
         self.name.clone()
     }
-    fn dim(&self) -> usize {
-        self.links.len()
-    }
     fn bounds(&self) -> &Bounds {
         &self.bounds
     }

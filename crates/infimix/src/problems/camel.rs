@@ -15,7 +15,7 @@
 //! 1.031628453489877.) It has six local maxima, two of them global, at
 //! `+-(0.0898420131003..., -0.7126564030207...)`.
 
-use super::{Bounds, Problem};
+use super::{Bounds, Problem, planar, points};
 
 /// The two global maximisers of [`six_hump_camel`], refined by Newton's method
 /// on the gradient in 50-digit arithmetic and rounded to `f64`.
@@ -75,21 +75,15 @@ impl Problem for SixHumpCamel {
     fn name(&self) -> String {
         "camel".to_string()
     }
-    fn dim(&self) -> usize {
-        2
-    }
     fn bounds(&self) -> &Bounds {
         &self.bounds
     }
     /// [`six_hump_camel`] at `x`; NaN if `x` does not have length 2.
     fn evaluate(&self, x: &[f64]) -> f64 {
-        match x {
-            [x1, x2] => six_hump_camel(*x1, *x2),
-            _ => f64::NAN,
-        }
+        planar(x, six_hump_camel)
     }
     fn known_optima(&self) -> Option<Vec<Vec<f64>>> {
-        Some(SIX_HUMP_CAMEL_OPTIMA.iter().map(|o| o.to_vec()).collect())
+        Some(points(&SIX_HUMP_CAMEL_OPTIMA))
     }
     fn best_value(&self) -> Option<f64> {
         Some(SIX_HUMP_CAMEL_BEST)

@@ -16,7 +16,7 @@
 //! shift, `x -> -f(R^T (x - s))`, to test that a method does not rely on where
 //! the optima of the textbook function happen to lie.
 
-use super::{Bounds, Problem};
+use super::{Bounds, Problem, planar, points};
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
 
@@ -83,21 +83,15 @@ impl Problem for Himmelblau {
     fn name(&self) -> String {
         "himmelblau".to_string()
     }
-    fn dim(&self) -> usize {
-        2
-    }
     fn bounds(&self) -> &Bounds {
         &self.bounds
     }
     /// `-f(x)`; NaN if `x` does not have length 2.
     fn evaluate(&self, x: &[f64]) -> f64 {
-        match x {
-            [x1, x2] => -himmelblau(*x1, *x2),
-            _ => f64::NAN,
-        }
+        planar(x, |x1, x2| -himmelblau(x1, x2))
     }
     fn known_optima(&self) -> Option<Vec<Vec<f64>>> {
-        Some(HIMMELBLAU_MINIMA.iter().map(|o| o.to_vec()).collect())
+        Some(points(&HIMMELBLAU_MINIMA))
     }
     fn best_value(&self) -> Option<f64> {
         Some(0.0)
@@ -191,26 +185,22 @@ impl Problem for HimmelblauVariant {
     fn name(&self) -> String {
         format!("himmelblau-variant:{}", self.seed)
     }
-    fn dim(&self) -> usize {
-        2
-    }
     fn bounds(&self) -> &Bounds {
         &self.bounds
     }
     /// `-f(Q^T (x - s))`; NaN if `x` does not have length 2.
     fn evaluate(&self, x: &[f64]) -> f64 {
-        let [x1, x2] = x else {
-            return f64::NAN;
-        };
-        let d0 = x1 - self.shift[0];
-        let d1 = x2 - self.shift[1];
-        let q = &self.rotation;
-        let y0 = q[0][0] * d0 + q[1][0] * d1;
-        let y1 = q[0][1] * d0 + q[1][1] * d1;
-        -himmelblau(y0, y1)
+        planar(x, |x1, x2| {
+            let d0 = x1 - self.shift[0];
+            let d1 = x2 - self.shift[1];
+            let q = &self.rotation;
+            let y0 = q[0][0] * d0 + q[1][0] * d1;
+            let y1 = q[0][1] * d0 + q[1][1] * d1;
+            -himmelblau(y0, y1)
+        })
     }
     fn known_optima(&self) -> Option<Vec<Vec<f64>>> {
-        Some(self.optima.iter().map(|o| o.to_vec()).collect())
+        Some(points(&self.optima))
     }
     fn best_value(&self) -> Option<f64> {
         Some(0.0)

@@ -106,8 +106,10 @@ impl Bounds {
 pub trait Problem: Send + Sync {
     /// A short name, e.g. `himmelblau` or `cec2013:4`.
     fn name(&self) -> String;
-    /// The number of parameters.
-    fn dim(&self) -> usize;
+    /// The number of parameters: the box's dimension.
+    fn dim(&self) -> usize {
+        self.bounds().dim()
+    }
     /// The search box.
     fn bounds(&self) -> &Bounds;
     /// The reward (to be maximised) at `x`, with `x.len() == dim()`.
@@ -126,6 +128,20 @@ pub trait Problem: Send + Sync {
     fn solution_class(&self, _x: &[f64]) -> Option<String> {
         None
     }
+}
+
+/// `f(x1, x2)` at a point of length 2, NaN otherwise: the reward of a
+/// problem of two parameters.
+pub(crate) fn planar(x: &[f64], f: impl FnOnce(f64, f64) -> f64) -> f64 {
+    match x {
+        [x1, x2] => f(*x1, *x2),
+        _ => f64::NAN,
+    }
+}
+
+/// Points written as arrays, as the vectors [`Problem::known_optima`] returns.
+pub(crate) fn points<const D: usize>(p: &[[f64; D]]) -> Vec<Vec<f64>> {
+    p.iter().map(|o| o.to_vec()).collect()
 }
 
 pub mod arm;

@@ -560,9 +560,6 @@ impl Problem for ViaObstacle {
     fn name(&self) -> String {
         self.name.clone()
     }
-    fn dim(&self) -> usize {
-        self.bounds.dim()
-    }
     fn bounds(&self) -> &Bounds {
         &self.bounds
     }

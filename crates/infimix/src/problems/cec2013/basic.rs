@@ -22,6 +22,7 @@ use std::f64::consts::PI;
 
 use crate::problems::camel::{SIX_HUMP_CAMEL_OPTIMA, six_hump_camel};
 use crate::problems::himmelblau::{HIMMELBLAU_MINIMA, himmelblau};
+use crate::problems::points;
 
 /// F1, the five-uneven-peak trap on `[0, 30]` (report eq. (1)): piecewise
 /// linear, `80 (2.5 - x)` on `[0, 2.5)`, `64 (x - 2.5)` on `[2.5, 5)`,
@@ -145,12 +146,12 @@ pub fn uneven_decreasing_maxima_optima() -> Vec<Vec<f64>> {
 
 /// The global maximisers of F4: the zeros of Himmelblau's function.
 pub fn himmelblau_optima() -> Vec<Vec<f64>> {
-    HIMMELBLAU_MINIMA.iter().map(|o| o.to_vec()).collect()
+    points(&HIMMELBLAU_MINIMA)
 }
 
 /// The global maximisers of F5.
 pub fn camel_back_optima() -> Vec<Vec<f64>> {
-    SIX_HUMP_CAMEL_OPTIMA.iter().map(|o| o.to_vec()).collect()
+    points(&SIX_HUMP_CAMEL_OPTIMA)
 }
 
 /// The three maximisers of the Shubert factor `h` in `[-10, 10]`

@@ -85,34 +85,27 @@ pub fn griewank(z: &[f64]) -> f64 {
 /// The number of terms `kmax + 1` of the Weierstrass sums.
 const WEIERSTRASS_TERMS: usize = 21;
 
-/// `a^k = 0.5^k`, k = 0..20 (exact).
-const WEIERSTRASS_AMPLITUDE: [f64; WEIERSTRASS_TERMS] = {
+/// `base^k`, k = 0..20, by repeated multiplication (exact for 0.5 and 3).
+const fn weierstrass_powers(base: f64) -> [f64; WEIERSTRASS_TERMS] {
     let mut a = [0.0; WEIERSTRASS_TERMS];
     let mut k = 0;
     let mut v = 1.0;
     while k < WEIERSTRASS_TERMS {
         a[k] = v;
-        v *= 0.5;
+        v *= base;
         k += 1;
     }
     a
-};
+}
+
+/// `a^k = 0.5^k`, k = 0..20 (exact).
+const WEIERSTRASS_AMPLITUDE: [f64; WEIERSTRASS_TERMS] = weierstrass_powers(0.5);
 
 /// The number of exactly evaluated terms, k = 0, 4, ..., 20.
 const WEIERSTRASS_BLOCKS: usize = 6;
 
 /// `3^k`, k = 0..20 (exact).
-const WEIERSTRASS_POW3: [f64; WEIERSTRASS_TERMS] = {
-    let mut a = [0.0; WEIERSTRASS_TERMS];
-    let mut k = 0;
-    let mut v = 1.0;
-    while k < WEIERSTRASS_TERMS {
-        a[k] = v;
-        v *= 3.0;
-        k += 1;
-    }
-    a
-};
+const WEIERSTRASS_POW3: [f64; WEIERSTRASS_TERMS] = weierstrass_powers(3.0);
 
 /// `2^-s` for `0 <= s <= 1022`, exactly.
 fn pow2_neg(s: u32) -> f64 {

@@ -663,9 +663,6 @@ impl Problem for Cec2013 {
     fn name(&self) -> String {
         format!("cec2013:{}", self.info.problem)
     }
-    fn dim(&self) -> usize {
-        self.info.dim
-    }
     fn bounds(&self) -> &Bounds {
         &self.bounds
     }
