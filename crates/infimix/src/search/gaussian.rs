@@ -41,13 +41,7 @@ impl GaussianSearch {
         max_resamples: usize,
     ) -> Result<Self> {
         let d = bounds.dim();
-        if mean.len() != d {
-            return Err(Error::input(format!(
-                "the mean has {} values but the bounds have dimension {d}",
-                mean.len()
-            )));
-        }
-        check_finite("mean values", &mean)?;
+        check_vector("mean values", &mean, d)?;
         check_finite("covariance entries", &cov)?;
         let chol = Cholesky::new(&cov, d).map_err(|e| {
             Error::input(format!(
@@ -71,13 +65,7 @@ impl GaussianSearch {
         max_resamples: usize,
     ) -> Result<Self> {
         let d = bounds.dim();
-        if std.len() != d {
-            return Err(Error::input(format!(
-                "{} standard deviations given for dimension {d}",
-                std.len()
-            )));
-        }
-        check_finite("standard deviations", std)?;
+        check_vector("standard deviations", std, d)?;
         if let Some(j) = std.iter().position(|&s| s <= 0.0) {
             return Err(Error::input(format!(
                 "standard deviation {j} is {}; every standard deviation must be positive",
@@ -181,6 +169,18 @@ impl GaussianSearch {
         let q = self.chol.inv_quad_form(&diff, &mut work);
         Ok(-0.5 * (d as f64 * LN_2PI + self.chol.log_det() + q))
     }
+}
+
+/// Checks that the vector `v` of `what` ("mean values") has one finite value
+/// per coordinate of a box of dimension `d`.
+fn check_vector(what: &str, v: &[f64], d: usize) -> Result<()> {
+    if v.len() != d {
+        return Err(Error::input(format!(
+            "{} {what} given for a box of dimension {d}",
+            v.len()
+        )));
+    }
+    check_finite(what, v)
 }
 
 /// The saved form of a [`GaussianSearch`] in state files: the mean, the
