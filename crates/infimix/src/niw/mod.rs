@@ -49,7 +49,7 @@ pub use stats::WeightedStats;
 /// The prior and points the tests of every part of this module share.
 #[cfg(test)]
 mod fixtures {
-    use super::NiwPrior;
+    use super::{ClusterCache, NiwPrior};
 
     pub(super) fn prior2() -> NiwPrior {
         NiwPrior::new(vec![0.5, -1.0], 0.7, vec![2.0, 0.3, 0.3, 1.5], 4.2).unwrap()
@@ -57,5 +57,22 @@ mod fixtures {
 
     pub(super) fn pts() -> Vec<f64> {
         vec![0.1, 0.2, 1.5, -0.7, -2.0, 0.4, 3.0, 3.1, 0.9, -1.2]
+    }
+
+    /// Adds the first `w.len()` points of [`pts`] to `c`, in order, with the
+    /// weights `w`.
+    pub(super) fn add_pts(c: &mut ClusterCache, w: &[f64]) {
+        let x = pts();
+        let (mut a, mut b) = ([0.0; 2], [0.0; 2]);
+        for (i, &wi) in w.iter().enumerate() {
+            c.add(&x[i * 2..i * 2 + 2], wi, &mut a, &mut b);
+        }
+    }
+
+    /// The cluster of the first `w.len()` points of [`pts`] with the weights `w`.
+    pub(super) fn cluster_of(p: &NiwPrior, w: &[f64]) -> ClusterCache {
+        let mut c = ClusterCache::empty(p);
+        add_pts(&mut c, w);
+        c
     }
 }

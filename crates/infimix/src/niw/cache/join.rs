@@ -85,7 +85,7 @@ impl ClusterCache {
 
 #[cfg(test)]
 mod tests {
-    use crate::niw::fixtures::{prior2, pts};
+    use crate::niw::fixtures::{cluster_of, prior2, pts};
     use crate::niw::{ClusterCache, WeightedStats};
     use crate::special::ln_gamma;
     use approx::assert_relative_eq;
@@ -98,11 +98,8 @@ mod tests {
         let x = pts();
         let sx = WeightedStats::from_points(&x[..8], 2, None);
         let rhs = p.posterior(&sx).log_predictive(&x[8..10]).unwrap();
-        let mut c = ClusterCache::empty(&p);
+        let c = cluster_of(&p, &[1.0; 4]);
         let (mut a, mut b) = ([0.0; 2], [0.0; 2]);
-        for i in 0..4 {
-            c.add(&x[i * 2..i * 2 + 2], 1.0, &mut a, &mut b);
-        }
         assert_relative_eq!(
             c.log_predictive(&x[8..10], &mut a, &mut b),
             rhs,

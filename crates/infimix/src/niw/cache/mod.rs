@@ -481,19 +481,16 @@ impl ClusterCache {
 mod tests {
     use super::*;
     use crate::linalg::Cholesky;
-    use crate::niw::fixtures::{prior2, pts};
+    use crate::niw::fixtures::{cluster_of, prior2, pts};
     use approx::assert_relative_eq;
 
     #[test]
     fn cluster_add_remove_matches_fresh_posterior() {
         let p = prior2();
         let x = pts();
-        let mut c = ClusterCache::empty(&p);
-        let (mut a, mut b) = ([0.0; 2], [0.0; 2]);
         let w = [1.0, 0.3, 2.0, 1.0, 0.8];
-        for i in 0..5 {
-            c.add(&x[i * 2..i * 2 + 2], w[i], &mut a, &mut b);
-        }
+        let mut c = cluster_of(&p, &w);
+        let (mut a, mut b) = ([0.0; 2], [0.0; 2]);
         c.remove(&x[2..4], 0.3, &p, &mut a, &mut b);
         let keep = [0usize, 2, 3, 4];
         let mut s = WeightedStats::new(2);

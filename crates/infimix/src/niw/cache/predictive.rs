@@ -127,18 +127,14 @@ impl ClusterCache {
 
 #[cfg(test)]
 mod tests {
-    use crate::niw::fixtures::{prior2, pts};
+    use crate::niw::fixtures::{add_pts, cluster_of, prior2, pts};
     use crate::niw::{ClusterCache, NiwPrior};
 
     #[test]
     fn predictive_above_is_exact_or_far_below_the_floor() {
         let p = prior2();
-        let x = pts();
         let (mut a, mut b) = ([0.0; 2], [0.0; 2]);
-        let mut c = ClusterCache::empty(&p);
-        for i in 0..5 {
-            c.add(&x[i * 2..i * 2 + 2], 1.0, &mut a, &mut b);
-        }
+        let c = cluster_of(&p, &[1.0; 5]);
         for far in [0.0, 3.0, 1e3, 1e6] {
             let y = [far, -far];
             let exact = c.log_predictive(&y, &mut a, &mut b);
@@ -186,9 +182,7 @@ mod tests {
         for copies in [1, 10, 400] {
             let mut c = ClusterCache::empty(&p);
             for _ in 0..copies {
-                for i in 0..5 {
-                    c.add(&x[i * 2..i * 2 + 2], 1.0, &mut a, &mut b);
-                }
+                add_pts(&mut c, &[1.0; 5]);
             }
             for step in 0..2000 {
                 let r = 1e-4 * 1.01f64.powi(step);

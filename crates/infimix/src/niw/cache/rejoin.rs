@@ -115,7 +115,7 @@ impl ClusterCache {
 #[cfg(test)]
 mod tests {
     use crate::niw::ClusterCache;
-    use crate::niw::fixtures::{prior2, pts};
+    use crate::niw::fixtures::{add_pts, cluster_of, prior2, pts};
     use crate::special::{LN_PI, ln_gamma, ln_mv_gamma};
     use approx::assert_relative_eq;
 
@@ -125,10 +125,7 @@ mod tests {
         let x = pts();
         let (mut a, mut b) = ([0.0; 2], [0.0; 2]);
         for w in [[1.0; 5], [1.0, 0.3, 2.0, 1.0, 0.8]] {
-            let mut c = ClusterCache::empty(&p);
-            for i in 0..5 {
-                c.add(&x[i * 2..i * 2 + 2], w[i], &mut a, &mut b);
-            }
+            let mut c = cluster_of(&p, &w);
             for i in 0..5 {
                 let xi = &x[i * 2..i * 2 + 2];
                 let loo = c.log_marginal_loss(xi, w[i], &mut a, &mut b).unwrap();
@@ -161,9 +158,7 @@ mod tests {
         let mut c = ClusterCache::empty(&p);
         let mut checked = 0;
         for copies in 1..=12 {
-            for i in 0..5 {
-                c.add(&x[i * 2..i * 2 + 2], 3.0, &mut a, &mut b);
-            }
+            add_pts(&mut c, &[3.0; 5]);
             for (i, w) in [2.0, 3.0, 5.0, 9.0, 2.5, 10.0, 13.0]
                 .into_iter()
                 .enumerate()
