@@ -34,15 +34,16 @@ impl GibbsSampler {
         }
     }
 
-    /// Draws a slot for point i (not currently in any cluster) from the collapsed
-    /// conditional; opens a new slot for a new table.
-    pub(super) fn draw_label_collapsed<R: Rng + ?Sized>(&mut self, i: usize, rng: &mut R) -> usize {
+    /// Seats point i (not currently in any cluster) in the slot drawn from the
+    /// collapsed conditional; opens a new slot for a new table.
+    pub(super) fn seat_collapsed<R: Rng + ?Sized>(&mut self, i: usize, rng: &mut R) {
         let w = self.label_weight(i);
         let new_lp = self.alpha.ln() + self.new_table[i];
         let Ok(to) = self.draw_slot(new_lp, rng, |s, k| {
             Ok::<_, Infallible>(s.log_join_term(k, i, w))
         });
-        to.unwrap_or_else(|| self.open_slot())
+        let k = to.unwrap_or_else(|| self.open_slot());
+        self.add_point(i, k);
     }
 
     /// One collapsed Gibbs step for point i (in a cluster): draws its label from
@@ -101,8 +102,7 @@ impl GibbsSampler {
     /// collapsed conditional, added where it was drawn.
     fn reseat_fresh<R: Rng + ?Sized>(&mut self, i: usize, rng: &mut R) {
         self.remove_point(i);
-        let k = self.draw_label_collapsed(i, rng);
-        self.add_point(i, k);
+        self.seat_collapsed(i, rng);
     }
 
     /// The lazy draw of a unit-weight point i whose own-cluster term is `own_lp`

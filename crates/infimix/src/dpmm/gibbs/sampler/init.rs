@@ -68,8 +68,7 @@ impl GibbsSampler {
         for idx in 0..self.active_points().len() {
             let i = self.active_points()[idx];
             if self.slot_of(i) == NONE {
-                let k = self.draw_label_collapsed(i, rng);
-                self.add_point(i, k);
+                self.seat_collapsed(i, rng);
             }
         }
     }
