@@ -53,6 +53,30 @@ pub fn check_finite(what: &str, values: &[f64]) -> Result<()> {
     }
 }
 
+/// The [`Error::InvalidParameter`] unless the parameter `what` (a name such as
+/// `"NIW prior: kappa_0"`) has a finite value `v > 0`.
+pub(crate) fn check_positive(what: impl std::fmt::Display, v: f64) -> Result<()> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::param(format!(
+            "{what} = {v} must be a finite number > 0"
+        )))
+    }
+}
+
+/// The [`Error::InvalidParameter`] unless the parameter `what` has a finite
+/// value `v >= 0`.
+pub(crate) fn check_non_negative(what: impl std::fmt::Display, v: f64) -> Result<()> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(Error::param(format!(
+            "{what} = {v} must be a finite number >= 0"
+        )))
+    }
+}
+
 /// "NaN", "+infinity" or "-infinity".
 pub fn describe_non_finite(v: f64) -> &'static str {
     if v.is_nan() {

@@ -15,7 +15,7 @@
 //! With sample weights n is the total weight W (real); the update then treats the
 //! weighted data as W exchangeable observations, which is exact for unit weights.
 
-use crate::error::{Error, Result};
+use crate::error::{Result, check_positive};
 use rand::{Rng, RngExt};
 use rand_distr::{Beta, Distribution, Gamma};
 use serde::{Deserialize, Serialize};
@@ -52,19 +52,17 @@ impl Default for Concentration {
 impl Concentration {
     /// Checks the parameters: alpha, a, b and the initial value all finite and > 0.
     pub fn validate(&self) -> Result<()> {
-        let ok = |v: f64| v.is_finite() && v > 0.0;
         match *self {
-            Concentration::Fixed(a) if !ok(a) => Err(Error::param(format!(
-                "the concentration alpha = {a} must be a finite number > 0"
-            ))),
+            Concentration::Fixed(a) => check_positive("the concentration alpha", a),
             Concentration::GammaPrior {
                 shape,
                 rate,
                 initial,
-            } if !(ok(shape) && ok(rate) && ok(initial)) => Err(Error::param(format!(
-                "the Gamma prior on alpha needs shape > 0, rate > 0 and initial alpha > 0 (got {shape}, {rate}, {initial})"
-            ))),
-            _ => Ok(()),
+            } => {
+                check_positive("the shape of the Gamma prior on alpha", shape)?;
+                check_positive("the rate of the Gamma prior on alpha", rate)?;
+                check_positive("the initial alpha", initial)
+            }
         }
     }
 

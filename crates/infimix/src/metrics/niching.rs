@@ -25,7 +25,7 @@
 
 use std::cmp::Ordering;
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, check_non_negative};
 use crate::linalg::euclidean;
 use crate::search::ask_tell::Solution;
 
@@ -54,16 +54,6 @@ fn check_solutions(solutions: &[(Vec<f64>, f64)]) -> Result<()> {
     Ok(())
 }
 
-fn check_nonnegative(what: &str, v: f64) -> Result<()> {
-    if v.is_finite() && v >= 0.0 {
-        Ok(())
-    } else {
-        Err(Error::param(format!(
-            "the {what} is {v}; it must be a finite number >= 0"
-        )))
-    }
-}
-
 /// The indices of `solutions` sorted by fitness, best first; ties keep input order
 /// and NaN fitnesses go last.
 fn best_first(solutions: &[(Vec<f64>, f64)]) -> Vec<usize> {
@@ -85,7 +75,7 @@ fn best_first(solutions: &[(Vec<f64>, f64)]) -> Vec<usize> {
 /// `(point, fitness)` pairs; `radius` is the niche radius `r`.
 pub fn niche_seeds(solutions: &[(Vec<f64>, f64)], radius: f64) -> Result<Vec<usize>> {
     check_solutions(solutions)?;
-    check_nonnegative("niche radius", radius)?;
+    check_non_negative("the niche radius", radius)?;
     let mut seeds: Vec<usize> = Vec::new();
     for i in best_first(solutions) {
         let x = &solutions[i].0;
@@ -114,7 +104,7 @@ pub fn found_global_optima(
             "the global optimum value f* is {f_star}; it must be finite"
         )));
     }
-    check_nonnegative("accuracy epsilon", epsilon)?;
+    check_non_negative("the accuracy epsilon", epsilon)?;
     let mut found = Vec::new();
     for s in niche_seeds(solutions, radius)? {
         if found.len() >= n_global_optima {

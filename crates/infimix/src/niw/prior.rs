@@ -4,7 +4,7 @@
 //! every fit runs first.
 
 use super::{NiwPosterior, WeightedStats};
-use crate::error::{Error, Result, check_finite};
+use crate::error::{Error, Result, check_finite, check_positive};
 use crate::linalg::Cholesky;
 use crate::special::{LN_PI, ln_mv_gamma};
 use serde::{Deserialize, Serialize};
@@ -67,11 +67,7 @@ impl NiwPrior {
             return Err(Error::param("NIW prior: mu_0 must have at least one entry"));
         }
         check_finite("NIW prior mu_0 values", &mu_0)?;
-        if !(kappa_0 > 0.0 && kappa_0.is_finite()) {
-            return Err(Error::param(format!(
-                "NIW prior: kappa_0 = {kappa_0} must be a finite number > 0"
-            )));
-        }
+        check_positive("NIW prior: kappa_0", kappa_0)?;
         if !(nu_0 > d as f64 - 1.0 && nu_0.is_finite()) {
             return Err(Error::param(format!(
                 "NIW prior: nu_0 = {nu_0} must be finite and greater than d - 1 = {}",

@@ -47,7 +47,7 @@
 
 use super::via_obstacle::maximise_locally;
 use super::{Bounds, Problem};
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, check_non_negative};
 use std::f64::consts::PI;
 
 /// The default weight `c` of the joint-effort term.
@@ -105,11 +105,7 @@ impl ArmReach {
         if !target.iter().all(|v| v.is_finite()) {
             return Err(Error::input("arm-reach: the target must be finite"));
         }
-        if !(effort.is_finite() && effort >= 0.0) {
-            return Err(Error::param(format!(
-                "arm-reach: effort weight {effort} must be finite and >= 0"
-            )));
-        }
+        check_non_negative("arm-reach: the effort weight", effort)?;
         let n = links.len();
         let bounds = Bounds::cube(n, -PI, PI)?;
         let mut arm = ArmReach {

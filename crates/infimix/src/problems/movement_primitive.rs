@@ -38,7 +38,7 @@
 //! (critical damping), `alpha_x = 3` (our choice: the forcing keeps 5% of its
 //! weight at the end), `tau = 1`, 100 steps.
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, check_positive};
 
 /// The constants of a [`Dmp`].
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -114,11 +114,7 @@ impl Dmp {
             ("beta_z", params.beta_z),
             ("alpha_x", params.alpha_x),
         ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(Error::param(format!(
-                    "DMP {name} = {v}; it must be a finite number > 0"
-                )));
-            }
+            check_positive(format_args!("DMP {name}"), v)?;
         }
         let n = params.n_basis;
         let tau = params.duration;

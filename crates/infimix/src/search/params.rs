@@ -22,7 +22,7 @@
 //! which two solutions are one, and `[algorithm.convergence]` when a Gaussian
 //! has converged.
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, check_non_negative, check_positive};
 use serde::{Deserialize, Serialize};
 
 /// When a Gaussian search distribution has converged (`[algorithm.convergence]`).
@@ -89,24 +89,12 @@ impl<P> std::ops::Deref for Checked<P> {
 
 /// The error unless `v` is finite and `> 0`.
 pub(crate) fn positive(algo: &str, name: &str, v: f64) -> Result<()> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(Error::param(format!(
-            "{algo}: {name} = {v} must be a finite number > 0"
-        )))
-    }
+    check_positive(format_args!("{algo}: {name}"), v)
 }
 
 /// The error unless `v` is finite and `>= 0`.
 pub(crate) fn non_negative(algo: &str, name: &str, v: f64) -> Result<()> {
-    if v.is_finite() && v >= 0.0 {
-        Ok(())
-    } else {
-        Err(Error::param(format!(
-            "{algo}: {name} = {v} must be a finite number >= 0"
-        )))
-    }
+    check_non_negative(format_args!("{algo}: {name}"), v)
 }
 
 /// The error unless `v` lies in `[0, 1]`.

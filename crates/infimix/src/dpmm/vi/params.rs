@@ -1,7 +1,7 @@
 //! The settings of variational inference and how its responsibilities start.
 
 use crate::dpmm::concentration::Concentration;
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, check_non_negative};
 use serde::{Deserialize, Serialize};
 
 /// How the responsibilities start.
@@ -77,12 +77,7 @@ impl ViParams {
         if self.max_iter == 0 {
             return Err(Error::param("max_iter must be at least 1"));
         }
-        if !(self.tol >= 0.0 && self.tol.is_finite()) {
-            return Err(Error::param(format!(
-                "tol = {} must be a finite number >= 0",
-                self.tol
-            )));
-        }
+        check_non_negative("tol", self.tol)?;
         if !(self.prune_fraction >= 0.0 && self.prune_fraction < 1.0) {
             return Err(Error::param(format!(
                 "prune_fraction = {} must be in [0, 1)",
