@@ -11,7 +11,9 @@ use serde_json::{Map, Value, json};
 
 /// Where the flat hyperparameters of version 1 are in version 2: `(algorithm,
 /// old key, new path)`; a path with a dot is a group (`exploration.samples` is
-/// `samples` of `[algorithm.exploration]`). Keys not listed kept their name.
+/// `samples` of `[algorithm.exploration]`). Keys not listed (here or, for
+/// `hireps` and `ladips`, in [`RENAMED_OPTIONS`]) kept their name.
+#[rustfmt::skip]
 const RENAMED: &[(&str, &str, &str)] = &[
     ("dp-reps", "explore_epsilon", "exploration.epsilon"),
     ("dp-reps", "explore_min_ess", "exploration.min_ess"),
@@ -22,63 +24,38 @@ const RENAMED: &[(&str, &str, &str)] = &[
     ("dp-reps", "concentration", "mixture.concentration"),
     ("dp-reps", "min_particles", "mixture.min_particles"),
     ("dp-reps", "std_tolerance", "convergence.std_tolerance"),
-    (
-        "dp-reps",
-        "reward_tolerance",
-        "convergence.reward_tolerance",
-    ),
+    ("dp-reps", "reward_tolerance", "convergence.reward_tolerance"),
     ("dp-reps", "std_floor", "retirement.std_floor"),
     ("dp-reps", "stall_iterations", "retirement.stall_iterations"),
     ("dp-reps", "local_gap_ratio", "retirement.local_gap_ratio"),
     ("dp-reps", "max_components", "max_sub_policies"),
-    (
-        "dp-reps",
-        "neighbour_fraction",
-        "exploration.neighbour_fraction",
-    ),
-    (
-        "dp-reps",
-        "difference_fraction",
-        "exploration.difference_fraction",
-    ),
-    (
-        "dp-reps",
-        "hill_valley_references",
-        "exploration.hill_valley_references",
-    ),
+    ("dp-reps", "neighbour_fraction", "exploration.neighbour_fraction"),
+    ("dp-reps", "difference_fraction", "exploration.difference_fraction"),
+    ("dp-reps", "hill_valley_references", "exploration.hill_valley_references"),
     ("dp-reps", "explore_anchors", "exploration.anchors"),
     ("dp-reps", "explore_doublings", "exploration.doublings"),
-    (
-        "dp-reps",
-        "stop_after_empty_explorations",
-        "exploration.stop_after_empty",
-    ),
+    ("dp-reps", "stop_after_empty_explorations", "exploration.stop_after_empty"),
     ("reps", "initial_mean", "start.mean"),
     ("reps", "initial_std", "start.std"),
     ("reps", "std_tolerance", "convergence.std_tolerance"),
     ("reps", "reward_tolerance", "convergence.reward_tolerance"),
-    ("hireps", "options", "options.k"),
-    ("hireps", "samples_per_option", "options.population"),
-    ("hireps", "initial_means", "options.means"),
-    ("hireps", "initial_std", "options.std"),
-    ("hireps", "min_option_ess", "options.min_ess"),
-    ("hireps", "std_tolerance", "convergence.std_tolerance"),
-    ("hireps", "reward_tolerance", "convergence.reward_tolerance"),
-    ("hireps", "ridge", "options.ridge"),
-    ("hireps", "max_resamples", "options.max_resamples"),
-    ("hireps", "duplicate_radius", "options.duplicate_radius"),
-    ("ladips", "options", "options.k"),
-    ("ladips", "samples_per_option", "options.population"),
-    ("ladips", "initial_means", "options.means"),
-    ("ladips", "initial_std", "options.std"),
-    ("ladips", "min_option_ess", "options.min_ess"),
-    ("ladips", "std_tolerance", "convergence.std_tolerance"),
-    ("ladips", "reward_tolerance", "convergence.reward_tolerance"),
-    ("ladips", "ridge", "options.ridge"),
-    ("ladips", "max_resamples", "options.max_resamples"),
-    ("ladips", "duplicate_radius", "options.duplicate_radius"),
     ("ladips", "gating_epsilon", "gating.epsilon"),
     ("ladips", "gating_floor", "gating.floor"),
+];
+
+/// The renames of the mixture searches `hireps` and `ladips`, which share
+/// their options and convergence test: `(old key, new path)`.
+const RENAMED_OPTIONS: &[(&str, &str)] = &[
+    ("options", "options.k"),
+    ("samples_per_option", "options.population"),
+    ("initial_means", "options.means"),
+    ("initial_std", "options.std"),
+    ("min_option_ess", "options.min_ess"),
+    ("std_tolerance", "convergence.std_tolerance"),
+    ("reward_tolerance", "convergence.reward_tolerance"),
+    ("ridge", "options.ridge"),
+    ("max_resamples", "options.max_resamples"),
+    ("duplicate_radius", "options.duplicate_radius"),
 ];
 
 /// Version-1 hyperparameters that no longer exist, with the only value they
@@ -186,10 +163,17 @@ fn v1_fixed(algorithm: &str) -> Vec<(String, Value)> {
 
 /// Where the version-1 hyperparameter `key` of `algorithm` is now, if it moved.
 pub fn renamed(algorithm: &str, key: &str) -> Option<&'static str> {
+    let shared: &[(&str, &str)] = match algorithm {
+        "hireps" | "ladips" => RENAMED_OPTIONS,
+        _ => &[],
+    };
     RENAMED
         .iter()
-        .find(|(a, k, _)| *a == algorithm && *k == key)
-        .map(|(_, _, p)| *p)
+        .filter(|(a, _, _)| *a == algorithm)
+        .map(|&(_, k, p)| (k, p))
+        .chain(shared.iter().copied())
+        .find(|(k, _)| *k == key)
+        .map(|(_, p)| p)
 }
 
 /// The error text for a tree that is not what version 1 wrote.
