@@ -4,6 +4,7 @@
 
 use crate::dpmm::concentration::Concentration;
 use crate::error::{Error, Result};
+use crate::search::algorithms::reps::RepsParams;
 use crate::search::params::{
     Checked, ConvergenceParams, at_least, fraction, non_negative, positive,
 };
@@ -265,7 +266,8 @@ impl DpRepsParams {
 
     /// Samples per live sub-policy for dimension `d`.
     pub fn population(&self, d: usize) -> usize {
-        self.population.unwrap_or((2 * d * (d + 3)).max(20))
+        self.population
+            .unwrap_or_else(|| RepsParams::default_population(d))
     }
 
     /// Size of an exploration batch for dimension `d`.
