@@ -311,30 +311,13 @@ impl CompositionKind {
     }
 
     /// The component functions `g_i`, in order.
+    #[rustfmt::skip]
     pub fn components(self) -> &'static [Component] {
         match self {
             CompositionKind::Cf1 => &[Griewank, Griewank, Weierstrass, Weierstrass, Sphere, Sphere],
-            CompositionKind::Cf2 => &[
-                Rastrigin,
-                Rastrigin,
-                Weierstrass,
-                Weierstrass,
-                Griewank,
-                Griewank,
-                Sphere,
-                Sphere,
-            ],
+            CompositionKind::Cf2 => &[Rastrigin, Rastrigin, Weierstrass, Weierstrass, Griewank, Griewank, Sphere, Sphere],
             CompositionKind::Cf3 => &[Ef8f2, Ef8f2, Weierstrass, Weierstrass, Griewank, Griewank],
-            CompositionKind::Cf4 => &[
-                Rastrigin,
-                Rastrigin,
-                Ef8f2,
-                Ef8f2,
-                Weierstrass,
-                Weierstrass,
-                Griewank,
-                Griewank,
-            ],
+            CompositionKind::Cf4 => &[Rastrigin, Rastrigin, Ef8f2, Ef8f2, Weierstrass, Weierstrass, Griewank, Griewank],
         }
     }
 
