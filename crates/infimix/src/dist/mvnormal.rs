@@ -192,12 +192,12 @@ pub(crate) fn check_location(names: [&str; 3], center: &[f64], chol: &Cholesky) 
         )));
     }
     check_finite(&format!("the {what}"), center)?;
-    if chol.dim() != center.len() {
+    let d = chol.dim();
+    if d != center.len() {
         return Err(Error::input(format!(
-            "the {what} has length {} but the {scale} factor is {} x {}; give both the same dimension",
-            center.len(),
-            chol.dim(),
-            chol.dim()
+            "the {what} has length {} but the {scale} factor is {d} x {d}; give both the same \
+             dimension",
+            center.len()
         )));
     }
     Ok(())
