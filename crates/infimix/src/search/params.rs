@@ -22,7 +22,7 @@
 //! which two solutions are one, and `[algorithm.convergence]` when a Gaussian
 //! has converged.
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, check_non_negative, check_positive};
 use serde::{Deserialize, Serialize};
 
 /// When a Gaussian search distribution has converged (`[algorithm.convergence]`).
@@ -89,24 +89,12 @@ impl<P> std::ops::Deref for Checked<P> {
 
 /// The error unless `v` is finite and `> 0`.
 pub(crate) fn positive(algo: &str, name: &str, v: f64) -> Result<()> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(Error::param(format!(
-            "{algo}: {name} = {v} must be a finite number > 0"
-        )))
-    }
+    check_positive(format_args!("{algo}: {name}"), v)
 }
 
 /// The error unless `v` is finite and `>= 0`.
 pub(crate) fn non_negative(algo: &str, name: &str, v: f64) -> Result<()> {
-    if v.is_finite() && v >= 0.0 {
-        Ok(())
-    } else {
-        Err(Error::param(format!(
-            "{algo}: {name} = {v} must be a finite number >= 0"
-        )))
-    }
+    check_non_negative(format_args!("{algo}: {name}"), v)
 }
 
 /// The error unless `v` lies in `[0, 1]`.
@@ -129,6 +117,21 @@ pub(crate) fn at_least(algo: &str, name: &str, v: usize, min: usize) -> Result<(
             "{algo}: {name} = {v} must be at least {min}"
         )))
     }
+}
+
+/// The error unless the KL bound `epsilon` is below `ln n`, the largest KL
+/// divergence from uniform that the weights of `n` samples can have: at `ln n`
+/// the update puts all weight on the best sample and the search collapses.
+pub(crate) fn below_ln_n(algo: &str, epsilon: f64, n: usize) -> Result<()> {
+    let max_kl = (n as f64).ln();
+    if epsilon >= max_kl {
+        return Err(Error::param(format!(
+            "{algo}: epsilon = {epsilon} is at least ln(N) = {max_kl:.4} for N = {n} samples, \
+             the largest KL they can have; the update would put all weight on the best sample \
+             and collapse. Use a smaller epsilon or a larger population"
+        )));
+    }
+    Ok(())
 }
 
 /// The dimension of `bounds`, or the error when `params` were checked for another.
