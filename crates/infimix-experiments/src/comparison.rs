@@ -5,7 +5,7 @@
 //! `comparison.md` with a figure of the optima found against evaluations.
 //!
 //! Scoring is the same for every algorithm: the points an algorithm reports
-//! ([`AskTell::solutions`]) are re-evaluated by the scorer (not counted in the
+//! ([`AskTell::solutions`](infimix::search::ask_tell::AskTell::solutions)) are re-evaluated by the scorer (not counted in the
 //! budget), as the CEC 2013 reference code `how_many_goptima` does, so that an
 //! algorithm that reports a mean with an estimated reward is scored on the
 //! mean's true reward.

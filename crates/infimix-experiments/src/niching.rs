@@ -31,7 +31,7 @@ pub struct Args {
     /// `infimix solve --help`: dp-reps, dp-reps-hd, reps, hireps:K, ...).
     #[arg(long, short, default_value = "dp-reps")]
     pub algo: String,
-    /// A run file whose [algorithm] table (name and hyperparameters, see
+    /// A run file whose `[algorithm]` table (name and hyperparameters, see
     /// `infimix solve --print-config`) replaces --algo; its other keys are
     /// ignored (the benchmark sets budget and seeds).
     #[arg(long, value_name = "FILE", conflicts_with = "algo")]

@@ -3,7 +3,7 @@
 //! (the `infimix` command line, the experiments, the fuzz targets) reads and
 //! writes them the same way.
 //!
-//! - [`write`]: atomic (and, for state files, durable) replacement of outputs;
+//! - [`mod@write`]: atomic (and, for state files, durable) replacement of outputs;
 //! - [`state`]: state files of ask/tell runs and checkpoints on disk, and the
 //!   checkpoints of commands made of many runs;
 //! - [`run_file`]: TOML run files;

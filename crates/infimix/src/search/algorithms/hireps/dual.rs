@@ -52,7 +52,7 @@
 //!
 //! By partial minimisation: for a fixed `xi` the inner problem is REPS with the
 //! non-uniform base `b` and rewards `X`; its `eta(xi)` (where `KL = epsilon`) is
-//! found by safeguarded Newton in `s = ln eta` as in [`super::reps::RepsDual`].
+//! found by safeguarded Newton in `s = ln eta` as in [`crate::search::reps::RepsDual`].
 //! `h(xi) = min_eta g(eta, xi)` is convex with `h'(xi) = kappa - H(xi)`, so the
 //! entropy along the path `H(xi)` does not increase, and
 //!

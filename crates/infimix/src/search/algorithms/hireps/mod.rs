@@ -1,7 +1,7 @@
 //! `hireps`: Hierarchical REPS with a finite mixture of K Gaussian options and a
 //! gating distribution (thesis 3.2; Daniel, Neumann, Kroemer and Peters,
 //! "Hierarchical Relative Entropy Policy Search", JMLR 2016), as an
-//! [`AskTell`] state machine. A baseline for `dp-reps`: the number of options is
+//! [`AskTell`](crate::search::ask_tell::AskTell) state machine. A baseline for `dp-reps`: the number of options is
 //! fixed in advance.
 //!
 //! The search distribution is `pi(theta) = sum_o pi(o) N(theta | mu_o, Sigma_o)`.
