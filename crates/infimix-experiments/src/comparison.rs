@@ -10,7 +10,7 @@
 //! algorithm that reports a mean with an estimated reward is scored on the
 //! mean's true reward.
 
-use crate::{Reporter, create_out, run_resumable, thread_pool};
+use crate::{Checkpoint, Reporter, create_out, run_resumable, thread_pool};
 use anyhow::{Context as _, Result, anyhow, bail};
 use clap::Parser;
 use infimix::metrics::niching::{ACCURACY_LEVELS, optima_reached, peak_ratio, success_rate};
@@ -306,14 +306,8 @@ pub fn run(args: &Args, reporter: &dyn Reporter) -> Result<()> {
     if !problems.is_empty() && args.runs == 0 {
         bail!("--runs must be at least 1 (or --problems none)");
     }
-    let instances: Vec<Cec2013> = problems
-        .iter()
-        .map(|&p| {
-            Cec2013::new(p, args.cec_data.as_deref())
-                .with_context(|| format!("CEC 2013 problem {p}"))
-        })
-        .collect::<Result<_>>()?;
     let pool = thread_pool(args.threads)?;
+    let instances = crate::niching::cec_problems(&problems, args.cec_data.as_deref())?;
     create_out(&args.out.join("figures"))?;
     let started = std::time::Instant::now();
 
@@ -324,7 +318,6 @@ pub fn run(args: &Args, reporter: &dyn Reporter) -> Result<()> {
             (0..instances.len()).flat_map(move |i| (0..args.runs).map(move |r| Job::Cec(a, i, r)))
         }))
         .collect();
-    let bar = reporter.bar(jobs.len() as u64, "runs");
     let key = serde_json::json!({
         "algorithms": algos,
         "seeds": args.seeds,
@@ -334,12 +327,14 @@ pub fn run(args: &Args, reporter: &dyn Reporter) -> Result<()> {
     });
     let all = pool.install(|| {
         run_resumable(
-            &args.out.join("checkpoint.cbor"),
-            args.resume,
-            "experiment comparison",
-            key,
+            Checkpoint {
+                out: &args.out,
+                resume: args.resume,
+                kind: "experiment comparison",
+                key,
+            },
             &jobs,
-            bar.as_ref(),
+            reporter,
             |&job| -> Result<JobRun> {
                 Ok(match job {
                     Job::Himmelblau(a, s) => JobRun::Himmelblau(
@@ -373,7 +368,6 @@ pub fn run(args: &Args, reporter: &dyn Reporter) -> Result<()> {
             },
         )
     })?;
-    bar.finish();
     let wall = started.elapsed().as_secs_f64();
     let (mut hb, mut cec) = (Vec::new(), Vec::new());
     for r in all {

@@ -1,7 +1,7 @@
 //! The Himmelblau experiments: the thesis's runs (sections 5.2 and 6.3) and
 //! infimix's `dp-reps` over many seeds and rotated variants.
 
-use crate::{Reporter, at_least_one, create_out, run_resumable};
+use crate::{Checkpoint, Reporter, at_least_one, create_out, run_resumable};
 use anyhow::Result;
 use clap::Parser;
 use infimix::linalg::euclidean as dist;
@@ -158,7 +158,6 @@ pub fn run_thesis(args: &ThesisArgs, reporter: &dyn Reporter) -> Result<()> {
         .flat_map(|&alpha_0| (0..args.seeds).map(move |seed| ThesisJob::Thesis { alpha_0, seed }))
         .chain((0..args.seeds).map(|seed| ThesisJob::DpReps { seed }))
         .collect();
-    let bar = reporter.bar(jobs.len() as u64, "runs");
     let key = serde_json::json!({
         "seeds": args.seeds,
         "iterations": args.iterations,
@@ -167,12 +166,14 @@ pub fn run_thesis(args: &ThesisArgs, reporter: &dyn Reporter) -> Result<()> {
         "budget": args.budget,
     });
     let all = run_resumable(
-        &args.out.join("checkpoint.cbor"),
-        args.resume,
-        "experiment himmelblau-thesis",
-        key,
+        Checkpoint {
+            out: &args.out,
+            resume: args.resume,
+            kind: "experiment himmelblau-thesis",
+            key,
+        },
         &jobs,
-        bar.as_ref(),
+        reporter,
         |job| match *job {
             ThesisJob::Thesis { alpha_0, seed } => {
                 thesis_run(args, alpha_0, seed).map(ThesisJobRun::Thesis)
@@ -182,7 +183,6 @@ pub fn run_thesis(args: &ThesisArgs, reporter: &dyn Reporter) -> Result<()> {
             }
         },
     )?;
-    bar.finish();
     let (mut runs, mut dp) = (Vec::new(), Vec::new());
     for r in all {
         match r {
@@ -494,19 +494,20 @@ pub fn run_dp(args: &DpArgs, reporter: &dyn Reporter) -> Result<()> {
     at_least_one("seeds", args.seeds)?;
     create_out(&args.out)?;
     let n = args.seeds;
-    let bar = reporter.bar(2 * n, "runs");
     // Himmelblau's seeds, then the variants'.
     let jobs: Vec<(bool, u64)> = (0..n)
         .map(|s| (false, s))
         .chain((0..n).map(|s| (true, s)))
         .collect();
     let runs: Vec<DpRun> = run_resumable(
-        &args.out.join("checkpoint.cbor"),
-        args.resume,
-        "experiment himmelblau",
-        serde_json::json!({ "seeds": n, "budget": args.budget }),
+        Checkpoint {
+            out: &args.out,
+            resume: args.resume,
+            kind: "experiment himmelblau",
+            key: serde_json::json!({ "seeds": n, "budget": args.budget }),
+        },
         &jobs,
-        bar.as_ref(),
+        reporter,
         |&(variant, s)| {
             if variant {
                 dp_run(&HimmelblauVariant::from_seed(s), s, args.budget)
@@ -515,7 +516,6 @@ pub fn run_dp(args: &DpArgs, reporter: &dyn Reporter) -> Result<()> {
             }
         },
     )?;
-    bar.finish();
     let mut md = String::new();
     writeln!(md, "# dp-reps on Himmelblau: every zero, every seed\n")?;
     writeln!(

@@ -90,29 +90,47 @@ pub fn at_least_one(flag: &str, n: u64) -> Result<()> {
     Ok(())
 }
 
+/// Where the runs of an experiment are saved as they finish, and whether the
+/// experiment resumes from them (see [`run_resumable`]).
+pub struct Checkpoint<'a> {
+    /// The output directory: the runs go to `OUT/checkpoint.cbor`.
+    pub out: &'a Path,
+    /// Run only the runs not saved yet.
+    pub resume: bool,
+    /// What the runs are, e.g. `experiment himmelblau`.
+    pub kind: &'a str,
+    /// The settings that determine the list of jobs and their results.
+    pub key: serde_json::Value,
+}
+
 /// Runs `jobs` in parallel (on the current rayon pool) and returns their
-/// results in the order of `jobs`, whatever order they finish in.
+/// results in the order of `jobs`, whatever order they finish in, with a
+/// progress bar of `reporter` counting the runs done.
 ///
-/// Every finished run is saved at once to `ck_path`, a [`RunsCheckpoint`] of
-/// `(job index, result)` pairs written atomically, under `kind` and `key` (the
-/// settings that determine the list of jobs and their results). With `resume`,
-/// the runs already in the checkpoint are not run again; a checkpoint of
-/// another kind or key is refused with an error that says so. Runs are
-/// deterministic functions of their job, so a resumed experiment ends with the
-/// results of an uninterrupted one. `bar` counts the runs done.
+/// Every finished run is saved at once to `OUT/checkpoint.cbor`, a
+/// [`RunsCheckpoint`] of `(job index, result)` pairs written atomically, under
+/// the checkpoint's `kind` and `key`. With `resume`, the runs already in the
+/// checkpoint are not run again; a checkpoint of another kind or key is refused
+/// with an error that says so. Runs are deterministic functions of their job,
+/// so a resumed experiment ends with the results of an uninterrupted one.
 pub fn run_resumable<J, T>(
-    ck_path: &Path,
-    resume: bool,
-    kind: &str,
-    key: serde_json::Value,
+    checkpoint: Checkpoint<'_>,
     jobs: &[J],
-    bar: &dyn Progress,
+    reporter: &dyn Reporter,
     run: impl Fn(&J) -> Result<T> + Sync,
 ) -> Result<Vec<T>>
 where
     J: Sync,
     T: Serialize + DeserializeOwned + Send,
 {
+    let Checkpoint {
+        out,
+        resume,
+        kind,
+        key,
+    } = checkpoint;
+    let ck_path = &out.join("checkpoint.cbor");
+    let bar = reporter.bar(jobs.len() as u64, "runs");
     let ck = RunsCheckpoint::<(usize, T)>::open(ck_path, resume, kind, &key)?;
     let mut done = vec![false; jobs.len()];
     for (i, _) in &ck.done {
@@ -137,6 +155,7 @@ where
         bar.inc(1);
         Ok(())
     })?;
+    bar.finish();
     let mut slots: Vec<Option<T>> = (0..jobs.len()).map(|_| None).collect();
     for (i, r) in ck.into_inner().map_err(|_| anyhow!("a run panicked"))?.done {
         slots[i] = Some(r);
@@ -181,10 +200,16 @@ mod tests {
     fn resumable_runs_come_back_in_job_order_and_skip_saved_ones() {
         let dir = tempfile::tempdir().unwrap();
         let ck = dir.path().join("checkpoint.cbor");
+        let at = |resume: bool, key: &serde_json::Value| Checkpoint {
+            out: dir.path(),
+            resume,
+            kind: "test",
+            key: key.clone(),
+        };
         let jobs: Vec<u64> = (0..6).collect();
         let key = serde_json::json!({ "n": 6 });
         let square = |j: &u64| -> Result<u64> { Ok(j * j) };
-        let all = run_resumable(&ck, false, "test", key.clone(), &jobs, &Silent, square).unwrap();
+        let all = run_resumable(at(false, &key), &jobs, &Silent, square).unwrap();
         assert_eq!(all, vec![0, 1, 4, 9, 16, 25]);
         // Keep two saved runs; resuming runs only the other four.
         let mut c: RunsCheckpoint<(usize, u64)> =
@@ -193,7 +218,7 @@ mod tests {
         c.save(&ck).unwrap();
         let kept: Vec<usize> = c.done.iter().map(|d| d.0).collect();
         let ran = std::sync::Mutex::new(Vec::new());
-        let again = run_resumable(&ck, true, "test", key.clone(), &jobs, &Silent, |j| {
+        let again = run_resumable(at(true, &key), &jobs, &Silent, |j| {
             ran.lock().unwrap().push(*j as usize);
             Ok(j * j)
         })
@@ -204,10 +229,7 @@ mod tests {
         assert!(ran.iter().all(|j| !kept.contains(j)));
         // Other settings are refused.
         let e = run_resumable(
-            &ck,
-            true,
-            "test",
-            serde_json::json!({ "n": 7 }),
+            at(true, &serde_json::json!({ "n": 7 })),
             &jobs,
             &Silent,
             square,
@@ -219,11 +241,15 @@ mod tests {
     #[test]
     fn non_finite_results_survive_a_checkpoint() {
         let dir = tempfile::tempdir().unwrap();
-        let ck = dir.path().join("checkpoint.cbor");
         let jobs = [f64::NEG_INFINITY, f64::NAN, 1.5];
-        let key = serde_json::json!({});
-        run_resumable(&ck, false, "t", key.clone(), &jobs, &Silent, |v| Ok(*v)).unwrap();
-        let back = run_resumable(&ck, true, "t", key, &jobs, &Silent, |_| -> Result<f64> {
+        let at = |resume: bool| Checkpoint {
+            out: dir.path(),
+            resume,
+            kind: "t",
+            key: serde_json::json!({}),
+        };
+        run_resumable(at(false), &jobs, &Silent, |v| Ok(*v)).unwrap();
+        let back = run_resumable(at(true), &jobs, &Silent, |_| -> Result<f64> {
             panic!("every run is saved")
         })
         .unwrap();

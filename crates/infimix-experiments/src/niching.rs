@@ -1,7 +1,7 @@
 //! `infimix bench niching`: the CEC 2013 niching benchmark (Li, Engelbrecht and
 //! Epitropakis 2013) with the official scoring.
 
-use crate::{Reporter, create_out, run_resumable, thread_pool};
+use crate::{Checkpoint, Reporter, create_out, run_resumable, thread_pool};
 use anyhow::{Context as _, Result, bail};
 use clap::Parser;
 use infimix::metrics::niching::{ACCURACY_LEVELS, peak_ratio, success_rate};
@@ -102,6 +102,15 @@ pub fn parse_problems(s: &str) -> Result<Vec<usize>> {
     Ok(out)
 }
 
+/// The CEC 2013 problems numbered `numbers` (`cec_data`: the data files'
+/// directory, for problems 11 to 20).
+pub fn cec_problems(numbers: &[usize], cec_data: Option<&std::path::Path>) -> Result<Vec<Cec2013>> {
+    numbers
+        .iter()
+        .map(|&p| Cec2013::new(p, cec_data).with_context(|| format!("CEC 2013 problem {p}")))
+        .collect()
+}
+
 /// One scored run.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct RunScore {
@@ -149,18 +158,12 @@ pub fn run(args: &Args, reporter: &dyn Reporter) -> Result<()> {
         }
     };
     crate::at_least_one("runs", args.runs as u64)?;
+    let pool = thread_pool(args.threads)?;
     let problems = parse_problems(&args.problems)?;
-    let instances: Vec<Cec2013> = problems
-        .iter()
-        .map(|&p| {
-            Cec2013::new(p, args.cec_data.as_deref())
-                .with_context(|| format!("CEC 2013 problem {p}"))
-        })
-        .collect::<Result<_>>()?;
+    let instances = cec_problems(&problems, args.cec_data.as_deref())?;
     let jobs: Vec<(usize, usize)> = (0..instances.len())
         .flat_map(|i| (0..args.runs).map(move |r| (i, r)))
         .collect();
-    let pool = thread_pool(args.threads)?;
     create_out(&args.out)?;
     // Every finished run is saved, so that --resume skips it.
     let key = serde_json::json!({
@@ -170,20 +173,20 @@ pub fn run(args: &Args, reporter: &dyn Reporter) -> Result<()> {
         "runs": args.runs,
         "seed": args.seed,
     });
-    let bar = reporter.bar(jobs.len() as u64, "runs");
     let started = std::time::Instant::now();
     let scores: Vec<RunScore> = pool.install(|| {
         run_resumable(
-            &args.out.join("checkpoint.cbor"),
-            args.resume,
-            "bench niching",
-            key,
+            Checkpoint {
+                out: &args.out,
+                resume: args.resume,
+                kind: "bench niching",
+                key,
+            },
             &jobs,
-            bar.as_ref(),
+            reporter,
             |&(i, r)| score_run(&instances[i], &params, args.seed + r as u64, r),
         )
     })?;
-    bar.finish();
     let args = &Args {
         algo,
         ..args.clone()

@@ -5,7 +5,7 @@
 //! found, the best reward in each class, evaluations and wall time, and draws
 //! the solutions of seed 0.
 
-use crate::{Reporter, at_least_one, create_out, run_resumable, thread_pool};
+use crate::{Checkpoint, Reporter, at_least_one, create_out, run_resumable, thread_pool};
 use anyhow::{Context as _, Result, anyhow, bail};
 use clap::Parser;
 use infimix::linalg::euclidean as dist;
@@ -322,7 +322,6 @@ pub fn run(args: &Args, reporter: &dyn Reporter) -> Result<()> {
                 .flat_map(move |a| (0..args.seeds).map(move |s| (ti, a.as_str(), s)))
         })
         .collect();
-    let bar = reporter.bar(jobs.len() as u64, "runs");
     let key = serde_json::json!({
         "seeds": args.seeds,
         "algos": args.algos,
@@ -330,19 +329,20 @@ pub fn run(args: &Args, reporter: &dyn Reporter) -> Result<()> {
     });
     let runs: Vec<RunRecord> = pool.install(|| {
         run_resumable(
-            &args.out.join("checkpoint.cbor"),
-            args.resume,
-            "experiment robot-skills",
-            key,
+            Checkpoint {
+                out: &args.out,
+                resume: args.resume,
+                kind: "experiment robot-skills",
+                key,
+            },
             &jobs,
-            bar.as_ref(),
+            reporter,
             |&(ti, algo, seed)| {
                 let (name, task) = &tasks[ti];
                 one_run(task, name, algo, seed)
             },
         )
     })?;
-    bar.finish();
 
     let mut md = String::new();
     let title = "Robot-skill tasks: every solution class";

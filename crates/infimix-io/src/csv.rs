@@ -41,6 +41,26 @@ fn parse_number(field: &str) -> Option<f64> {
     field.parse::<f64>().ok()
 }
 
+/// Reads the next record that is not blank into `record` and returns its line;
+/// `None` at the end of the file. A malformed line is an error naming it.
+fn next_record(
+    rdr: &mut csv::Reader<std::fs::File>,
+    record: &mut csv::StringRecord,
+    path: &Path,
+) -> Result<Option<u64>> {
+    loop {
+        match rdr.read_record(record) {
+            Ok(false) => return Ok(None),
+            Ok(true) if is_blank(record) => {}
+            Ok(true) => return Ok(Some(line_of(record, 0))),
+            Err(e) => {
+                let line = e.position().map_or(0, |p| p.line());
+                return Err(anyhow!("{}: line {line}: {e}", path.display()));
+            }
+        }
+    }
+}
+
 fn is_blank(record: &csv::StringRecord) -> bool {
     record.iter().all(|f| f.is_empty())
 }
@@ -80,19 +100,7 @@ pub fn read_points(path: &Path) -> Result<Points> {
     let mut n = 0usize;
     let mut first = true;
     let mut record = csv::StringRecord::new();
-    loop {
-        match rdr.read_record(&mut record) {
-            Ok(false) => break,
-            Ok(true) => {}
-            Err(e) => {
-                let line = e.position().map_or(0, |p| p.line());
-                return Err(anyhow!("{}: line {line}: {e}", path.display()));
-            }
-        }
-        if is_blank(&record) {
-            continue;
-        }
-        let line = line_of(&record, 0);
+    while let Some(line) = next_record(&mut rdr, &mut record, path)? {
         if first {
             first = false;
             let numeric = record.iter().filter(|f| parse_number(f).is_some()).count();
@@ -154,19 +162,7 @@ pub fn read_weights(path: &Path, n: usize, data_path: &Path) -> Result<Vec<f64>>
     let mut first = true;
     let mut last_line = 0;
     let mut record = csv::StringRecord::new();
-    loop {
-        match rdr.read_record(&mut record) {
-            Ok(false) => break,
-            Ok(true) => {}
-            Err(e) => {
-                let line = e.position().map_or(0, |p| p.line());
-                return Err(anyhow!("{}: line {line}: {e}", path.display()));
-            }
-        }
-        if is_blank(&record) {
-            continue;
-        }
-        let line = line_of(&record, 0);
+    while let Some(line) = next_record(&mut rdr, &mut record, path)? {
         last_line = line;
         if first {
             first = false;

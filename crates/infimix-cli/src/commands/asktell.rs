@@ -23,7 +23,6 @@ use infimix::search::ask_tell::{AskTell, StopReason};
 use infimix::search::config::{BoundsConfig, DEFAULT_BUDGET, RunConfig, RunSpec};
 use infimix::search::session::Session;
 use infimix_io::csv::{csv_row, parse_rewards};
-use infimix_io::run_file::read_run_file;
 use infimix_io::state::{read_state, write_state};
 use infimix_io::write::write_text_durably;
 use serde::Serialize;
@@ -64,27 +63,8 @@ pub struct InitArgs {
         value_name = "U1,..,UD"
     )]
     pub upper: Option<Vec<f64>>,
-    /// Take the search box (and the default budget) of a built-in problem.
-    #[arg(long)]
-    pub problem: Option<String>,
-    /// The algorithm (default dp-reps).
-    #[arg(long, short)]
-    pub algo: Option<String>,
-    /// The seed (default 0).
-    #[arg(long, short)]
-    pub seed: Option<u64>,
-    /// The most evaluations (default: the problem's MaxFEs, or 50 000).
-    #[arg(long, short)]
-    pub budget: Option<usize>,
-    /// Spend the whole budget even when the algorithm reports it has converged.
-    #[arg(long)]
-    pub full_budget: bool,
-    /// A TOML run file with the algorithm, its hyperparameters, budget and seed.
-    #[arg(long, value_name = "FILE")]
-    pub config: Option<PathBuf>,
-    /// Directory of the CEC 2013 data files (for --problem cec2013:11..20).
-    #[arg(long, value_name = "DIR")]
-    pub cec_data: Option<PathBuf>,
+    #[command(flatten)]
+    pub run: super::RunArgs,
     /// Replace an existing state file.
     #[arg(long)]
     pub force: bool,
@@ -156,10 +136,6 @@ fn expand(values: &[f64], d: usize, what: &str) -> Result<Vec<f64>> {
 /// over the defaults. The box: --lower/--upper, else the run file's [bounds],
 /// else the problem's.
 pub fn init_config(args: &InitArgs) -> Result<(RunConfig, Bounds)> {
-    let file = match &args.config {
-        Some(p) => read_run_file(p)?,
-        None => RunSpec::default(),
-    };
     let bounds_flags = match (&args.lower, &args.upper) {
         (Some(lo), Some(hi)) => {
             let d = args.dim.unwrap_or(lo.len().max(hi.len()));
@@ -171,18 +147,13 @@ pub fn init_config(args: &InitArgs) -> Result<(RunConfig, Bounds)> {
         _ => bail!("give both --lower and --upper"),
     };
     let flags = RunSpec {
-        problem: args.problem.clone(),
-        seed: args.seed,
-        budget: args.budget,
-        full_budget: args.full_budget.then_some(true),
         bounds: bounds_flags,
-        algorithm: args.algo.clone(),
         ..RunSpec::default()
     };
-    let mut config = flags.over(file)?.resolve()?;
+    let mut config = flags.over(args.run.spec()?)?.resolve()?;
     let problem_box = match &config.problem {
         Some(name) => Some(
-            by_name(name, args.cec_data.as_deref())
+            by_name(name, args.run.cec_data.as_deref())
                 .with_context(|| format!("problem {name} (choose one of: {PROBLEM_NAMES})"))?
                 .bounds()
                 .clone(),

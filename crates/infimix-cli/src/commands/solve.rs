@@ -10,12 +10,12 @@ use infimix::persist::StateFile;
 use infimix::problems::Problem;
 use infimix::problems::registry::{PROBLEM_NAMES, by_name};
 use infimix::search::ask_tell::{AskTell, IterationDiagnostics, Solution, StopReason};
-use infimix::search::config::{RunConfig, RunSpec};
+use infimix::search::config::RunConfig;
 use infimix::search::registry;
 use infimix::search::session::{ProblemEvaluator, Session, TellOutcome};
 use infimix_io::figures as plot;
 use infimix_io::figures::landscape::{Landscape, Snapshot};
-use infimix_io::run_file::{config_to_toml, read_run_file};
+use infimix_io::run_file::config_to_toml;
 use infimix_io::state::{read_state, write_state};
 use infimix_io::{csv, write};
 use serde::Serialize;
@@ -29,28 +29,8 @@ use std::path::{Path, PathBuf};
     long_about = long_about()
 )]
 pub struct Args {
-    /// The problem (see above). Default: the run file's, else himmelblau.
-    #[arg(long, short)]
-    pub problem: Option<String>,
-
-    /// The algorithm or preset (see above). Default: the run file's, else dp-reps.
-    #[arg(long, short)]
-    pub algo: Option<String>,
-
-    /// Seed of the run; the same seed gives the same result, whatever --threads.
-    /// Default: the run file's, else 0.
-    #[arg(long, short)]
-    pub seed: Option<u64>,
-
-    /// The most evaluations of the objective (every evaluation counts). Default:
-    /// the problem's CEC 2013 MaxFEs (50 000 for himmelblau and camel).
-    #[arg(long, short)]
-    pub budget: Option<usize>,
-
-    /// Spend the whole budget even when the algorithm reports it has converged
-    /// (the CEC 2013 protocol).
-    #[arg(long)]
-    pub full_budget: bool,
+    #[command(flatten)]
+    pub run: super::RunArgs,
 
     /// Write the run as JSON: solutions, evaluations, stop reasons and the
     /// per-iteration trace.
@@ -62,19 +42,9 @@ pub struct Args {
     #[arg(long, value_name = "FILE")]
     pub plot: Option<PathBuf>,
 
-    /// Directory of the CEC 2013 data files (CF*_M_D*.dat), needed by cec2013:11
-    /// to cec2013:20. Default: the environment variable INFIMIX_CEC2013_DATA.
-    #[arg(long, value_name = "DIR")]
-    pub cec_data: Option<PathBuf>,
-
     /// Worker threads for evaluating batches (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
-
-    /// A TOML run file: problem, algorithm and its hyperparameters, budget, seed
-    /// (see `infimix solve --print-config` for every key). Flags override it.
-    #[arg(long, value_name = "FILE")]
-    pub config: Option<PathBuf>,
 
     /// Print the full effective configuration as a run file and exit.
     #[arg(long)]
@@ -175,21 +145,9 @@ pub fn print_solutions(problem: &dyn Problem, solutions: &[Solution]) {
 /// The effective configuration of a `solve`: the flags over the run file over
 /// the defaults (the problem defaults to himmelblau).
 fn effective_config(args: &Args) -> Result<RunConfig> {
-    let file = match &args.config {
-        Some(p) => read_run_file(p)?,
-        None => RunSpec::default(),
-    };
-    let flags = RunSpec {
-        problem: args.problem.clone(),
-        seed: args.seed,
-        budget: args.budget,
-        full_budget: args.full_budget.then_some(true),
-        algorithm: args.algo.clone(),
-        ..RunSpec::default()
-    };
-    let mut spec = flags.over(file)?;
+    let mut spec = args.run.spec()?;
     spec.problem.get_or_insert_with(|| "himmelblau".to_string());
-    let what = match (&args.config, &args.algo) {
+    let what = match (&args.run.config, &args.run.algo) {
         (Some(p), _) => format!("the run file {}", p.display()),
         (None, Some(a)) => format!("--algo {a}"),
         (None, None) => "the run".to_string(),
@@ -210,10 +168,11 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
     }
     let problem_name = config.problem.clone().unwrap_or_default();
     let algo_name = args
+        .run
         .algo
         .clone()
         .unwrap_or_else(|| config.algorithm.name().to_string());
-    let problem = by_name(&problem_name, args.cec_data.as_deref())
+    let problem = by_name(&problem_name, args.run.cec_data.as_deref())
         .with_context(|| format!("--problem {problem_name} (choose one of: {PROBLEM_NAMES})"))?;
     let bounds = config.search_box(Some(problem.bounds()))?;
     let budget = config.budget_or(infimix::search::config::DEFAULT_BUDGET);

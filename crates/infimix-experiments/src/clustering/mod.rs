@@ -16,7 +16,7 @@
 //! threads.
 
 use crate::args::{PriorKind, SamplerArgs, SamplerVariant, concentration, parse_gamma};
-use crate::{Reporter, at_least_one, create_out, run_resumable};
+use crate::{Checkpoint, Reporter, at_least_one, create_out, run_resumable};
 use anyhow::{Context as _, Result, bail};
 pub use data::Problem;
 use data::{PRIORS, draw_data};
@@ -91,7 +91,6 @@ pub fn run(problem: Problem, args: &Args, reporter: &dyn Reporter) -> Result<()>
 
     let params = args.sampler.params(conc);
     params.validate()?;
-    let bar = reporter.bar(args.repeats as u64, problem.name());
     let stream = |s: u64| {
         let mut rng = ChaCha8Rng::seed_from_u64(args.seed);
         rng.set_stream(s);
@@ -106,12 +105,14 @@ pub fn run(problem: Problem, args: &Args, reporter: &dyn Reporter) -> Result<()>
     });
     let jobs: Vec<usize> = (0..args.repeats).collect();
     let saved: Vec<Vec<SavedFit>> = run_resumable(
-        &out.join("checkpoint.cbor"),
-        args.resume,
-        &format!("experiment {}", problem.name()),
-        key,
+        Checkpoint {
+            out: &out,
+            resume: args.resume,
+            kind: &format!("experiment {}", problem.name()),
+            key,
+        },
         &jobs,
-        bar.as_ref(),
+        reporter,
         |&r| -> Result<Vec<SavedFit>> {
             let data = draw_data(problem, &mut stream(2 * r as u64));
             PRIORS
@@ -124,7 +125,6 @@ pub fn run(problem: Problem, args: &Args, reporter: &dyn Reporter) -> Result<()>
                 .with_context(|| format!("repeat {r}"))
         },
     )?;
-    bar.finish();
     // The data sets are drawn again (cheap, and the same from the same stream).
     let results: Vec<RepeatResult> = saved
         .into_par_iter()
