@@ -16,13 +16,18 @@ with a header) and `NAME.labels` (the classes, one per line), and `peers.json` w
 peer's ARI, NMI, number of clusters and seconds (scikit-learn: every seed of --seeds).
 """
 
+import os
+
+# One BLAS thread: scikit-learn's fits are small, and several BLAS threads per
+# core made them crawl on the 2-core machine (set before numpy is imported).
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
 import argparse
 import json
-import os
 import shutil
 import subprocess
 import sys
-import tempfile
 import time
 
 import numpy as np
@@ -97,8 +102,9 @@ def gmm_bic(X, y, seed, kmax=12):
     return r
 
 
-def mclust(path, y):
-    """Mclust(X, G = 1:12) through Rscript, or None when R or mclust is missing."""
+def mclust(path, y, timeout):
+    """Mclust(X, G = 1:12) through Rscript, or None when R or mclust is missing;
+    {"timed_out": seconds} when it takes longer than `timeout` seconds."""
     if shutil.which("Rscript") is None:
         return None
     code = (
@@ -106,7 +112,12 @@ def mclust(path, y):
         "t <- system.time(m <- Mclust(X, G = 1:12, verbose = FALSE))[['elapsed']]; "
         "cat(m$classification, sep = '\\n'); cat('#', t, m$modelName, '\\n')"
     )
-    p = subprocess.run(["Rscript", "-e", code, path], capture_output=True, text=True)
+    try:
+        p = subprocess.run(
+            ["Rscript", "-e", code, path], capture_output=True, text=True, timeout=timeout
+        )
+    except subprocess.TimeoutExpired:
+        return {"timed_out": timeout}
     if p.returncode != 0:
         if "mclust" in p.stderr:
             return None
@@ -124,6 +135,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--data", required=True, help="output directory")
     ap.add_argument("--seeds", default="0,1,2", help="scikit-learn's seeds")
+    ap.add_argument("--mclust-timeout", type=float, default=900, help="seconds per mclust fit")
     args = ap.parse_args()
     os.makedirs(args.data, exist_ok=True)
     seeds = [int(s) for s in args.seeds.split(",")]
@@ -143,7 +155,7 @@ def main():
                 "bgmm": [bgmm(X, y, s) for s in seeds],
                 "gmm_bic": [gmm_bic(X, y, s) for s in seeds],
             }
-            m = mclust(path, y) if have_mclust else None
+            m = mclust(path, y, args.mclust_timeout) if have_mclust else None
             if m is None:
                 have_mclust = False
             else:
