@@ -91,7 +91,13 @@ fn cluster_writes_labels_model_and_plot() {
     assert_eq!(m["settings"]["method"], "gibbs");
     assert_eq!(m["settings"]["seed"], 3);
     assert_eq!(m["settings"]["sweeps"], 20);
-    assert_eq!(m["settings"]["prior"]["kind"], "default");
+    assert_eq!(m["settings"]["prior"]["kind"], "learned");
+    assert!(
+        m["settings"]["prior"]["hyperparameters"]["c"]
+            .as_f64()
+            .unwrap()
+            > 0.0
+    );
     assert!(m["version"].is_string());
     let comps = m["components"].as_array().unwrap();
     assert_eq!(comps.len(), 3);
@@ -361,9 +367,11 @@ fn experiment_commands_write_into_their_output_directory() {
                 "repeats.csv",
                 "report.html",
                 "trace-thesis.png",
-                "trace-default.png",
+                "trace-data.png",
+                "trace-learned.png",
                 "scatter-thesis.png",
-                "scatter-default.png",
+                "scatter-data.png",
+                "scatter-learned.png",
             ],
         ),
         (

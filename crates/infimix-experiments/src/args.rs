@@ -6,7 +6,7 @@ use anyhow::{Context as _, Result};
 use clap::ValueEnum;
 use infimix::dpmm::concentration::Concentration;
 use infimix::dpmm::gibbs::{GibbsParams, SplitMergeParams, Variant};
-use infimix::niw::NiwPrior;
+use infimix::niw::{BaseMeasure, NiwHyperprior, NiwPrior};
 use serde::Serialize;
 
 /// Options of the Gibbs sampler shared by the commands that run it.
@@ -56,24 +56,31 @@ impl SamplerArgs {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PriorKind {
-    /// Set from the data (works on unscaled data).
-    Default,
+    /// Learned from the data: a cluster's scale, how alike the clusters' shapes
+    /// are and how far their means spread are resampled under a hyperprior
+    /// (Gibbs) or set by type-II maximum likelihood (VI); right in any dimension.
+    Learned,
+    /// Fixed, set from the data: NIW(data mean, 0.01, diag(data variance) / 16, d + 2).
+    #[value(alias = "default")]
+    Data,
     /// NIW(0, 4.5, I, d + 1), thesis section 5.3.
     Thesis,
 }
 
 impl PriorKind {
-    /// Builds the prior for these points.
-    pub fn build(self, data: &[f64], d: usize, weights: Option<&[f64]>) -> Result<NiwPrior> {
+    /// Builds the base measure for these points.
+    pub fn build(self, data: &[f64], d: usize, weights: Option<&[f64]>) -> Result<BaseMeasure> {
         Ok(match self {
-            PriorKind::Default => NiwPrior::from_data(data, d, weights)?,
-            PriorKind::Thesis => NiwPrior::thesis(d)?,
+            PriorKind::Learned => NiwHyperprior::from_data(data, d, weights)?.into(),
+            PriorKind::Data => NiwPrior::from_data(data, d, weights)?.into(),
+            PriorKind::Thesis => NiwPrior::thesis(d)?.into(),
         })
     }
     /// Its name in files.
     pub fn name(self) -> &'static str {
         match self {
-            PriorKind::Default => "default",
+            PriorKind::Learned => "learned",
+            PriorKind::Data => "data",
             PriorKind::Thesis => "thesis",
         }
     }

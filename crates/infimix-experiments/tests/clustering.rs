@@ -26,9 +26,11 @@ fn both_experiments_write_their_files_and_find_the_clusters() {
         }
         for f in [
             "trace-thesis.png",
-            "trace-default.png",
+            "trace-data.png",
+            "trace-learned.png",
             "scatter-thesis.png",
-            "scatter-default.png",
+            "scatter-data.png",
+            "scatter-learned.png",
         ] {
             is_png(&out.join(f));
         }
@@ -38,17 +40,20 @@ fn both_experiments_write_their_files_and_find_the_clusters() {
         assert_eq!(s["sweeps"], 5);
         assert_eq!(s["true_means"].as_array().unwrap().len(), clusters);
         let priors = s["priors"].as_array().unwrap();
-        assert_eq!(priors.len(), 2);
+        assert_eq!(priors.len(), 3);
         assert_eq!(priors[0]["prior"], "thesis");
-        assert_eq!(priors[1]["prior"], "default");
+        assert_eq!(priors[1]["prior"], "data");
+        assert_eq!(priors[2]["prior"], "learned");
         for p in priors {
             assert_eq!(p["per_sweep_ari"]["median"].as_array().unwrap().len(), 5);
             assert_eq!(p["fits"].as_array().unwrap().len(), 2);
             let ari = p["median_ari"].as_f64().unwrap();
             assert!((-1.0..=1.0).contains(&ari), "{ari}");
         }
-        let default_ari = priors[1]["median_ari"].as_f64().unwrap();
-        assert!(default_ari > 0.9, "{name}: default prior ARI {default_ari}");
+        for (i, which) in [(1, "data"), (2, "learned")] {
+            let ari = priors[i]["median_ari"].as_f64().unwrap();
+            assert!(ari > 0.9, "{name}: {which} prior ARI {ari}");
+        }
         if problem == Problem::FourD {
             let thesis_ari = priors[0]["median_ari"].as_f64().unwrap();
             assert!(thesis_ari > 0.9, "{name}: thesis prior ARI {thesis_ari}");
@@ -61,7 +66,7 @@ fn both_experiments_write_their_files_and_find_the_clusters() {
         let csv = common::csv_records(&out.join("repeats.csv"));
         assert_eq!(
             csv.len(),
-            1 + 2 * 2,
+            1 + 3 * 2,
             "a header and one row per prior and repeat"
         );
         let html = fs::read_to_string(out.join("report.html")).unwrap();
@@ -80,7 +85,7 @@ fn the_number_of_threads_changes_nothing() {
         let out = dir.path().join(format!("t{threads}")).join("out");
         let a = args_out(&["--repeats", "3", "--sweeps", "4", "--seed", "9"], &out);
         with_threads(threads, || clustering::run(Problem::TwoD, &a, &Silent)).unwrap();
-        ["repeats.csv", "scatter-default.png"].map(|f| fs::read(out.join(f)).unwrap())
+        ["repeats.csv", "scatter-learned.png"].map(|f| fs::read(out.join(f)).unwrap())
     };
     assert_eq!(run(1), run(2));
 }

@@ -88,9 +88,11 @@ fn clustering() {
         "repeats.csv",
         "report.html",
         "trace-thesis.png",
-        "trace-default.png",
+        "trace-data.png",
+        "trace-learned.png",
         "scatter-thesis.png",
-        "scatter-default.png",
+        "scatter-data.png",
+        "scatter-learned.png",
     ];
     let reference = read_files(&out, &files);
     let same = |what: &str| same_files(&out, &reference, what);

@@ -17,7 +17,7 @@ use infimix::dpmm::gibbs::SplitMergeParams;
 use infimix::dpmm::gibbs::{Estimate, GibbsFitParams, GibbsParams, Init, Variant, fit_gibbs};
 use infimix::dpmm::mixture::Mixture;
 use infimix::dpmm::vi::{ViParams, fit_vi};
-use infimix::niw::NiwPrior;
+use infimix::niw::{BaseMeasure, NiwHyperprior, NiwPrior};
 use infimix::persist::StateFile;
 use infimix::problems::Bounds;
 use infimix::search::ask_tell::AskTell;
@@ -132,8 +132,9 @@ fn mixture_from(
     Mixture::new(w, means, covs).map_err(to_py_err)
 }
 
-/// The Normal-inverse-Wishart prior as the estimator sets it: any of its four
-/// parameters given, the others infimix's data-dependent defaults
+/// The Normal-inverse-Wishart prior as the estimator sets it: with none of its four
+/// parameters given, learned from the data ([`NiwHyperprior::from_data`]); with
+/// any given, fixed, the others infimix's data-scaled defaults
 /// ([`NiwPrior::from_data`]).
 struct PriorChoice {
     mu_0: Option<Vec<f64>>,
@@ -143,9 +144,21 @@ struct PriorChoice {
 }
 
 impl PriorChoice {
-    fn build(self, data: &[f64], d: usize, weights: Option<&[f64]>) -> infimix::Result<NiwPrior> {
+    fn build(
+        self,
+        data: &[f64],
+        d: usize,
+        weights: Option<&[f64]>,
+    ) -> infimix::Result<BaseMeasure> {
+        if self.mu_0.is_none()
+            && self.kappa_0.is_none()
+            && self.psi_0.is_none()
+            && self.nu_0.is_none()
+        {
+            return Ok(NiwHyperprior::from_data(data, d, weights)?.into());
+        }
         let default = NiwPrior::from_data(data, d, weights)?;
-        NiwPrior::new(
+        let prior = NiwPrior::new(
             self.mu_0.unwrap_or_else(|| default.mu_0().to_vec()),
             self.kappa_0.unwrap_or(default.kappa_0()),
             self.psi_0.unwrap_or_else(|| default.psi_0().to_vec()),
@@ -156,7 +169,8 @@ impl PriorChoice {
                 "{e} (mean_prior is mu_0, mean_precision_prior kappa_0, covariance_prior Psi_0, \
                  degrees_of_freedom_prior nu_0)"
             ))
-        })
+        })?;
+        Ok(prior.into())
     }
 }
 
@@ -281,7 +295,7 @@ fn fit_mixture<'py>(
                     weights,
                     &GibbsFitParams {
                         sampler: params,
-                        init: Init::Sequential,
+                        init: Init::default(),
                         sweeps: max_iter,
                         estimate,
                     },
@@ -690,6 +704,27 @@ fn algorithms() -> Vec<&'static str> {
 }
 
 /// The Rust half of infimix: Dirichlet-process mixture fits and ask/tell runs.
+/// The warning for weights that sum to less than half the number of weighted
+/// points ([`infimix::dpmm::weight_scale_warning`]), or None.
+#[pyfunction]
+fn weight_scale_warning(w: PyReadonlyArray1<'_, f64>) -> PyResult<Option<String>> {
+    Ok(infimix::dpmm::weight_scale_warning(w.as_slice()?))
+}
+
+/// Relative weights rescaled to multiplicities that sum to the number of points
+/// with positive weight (their ratios kept): pass the result as `sample_weight`
+/// when only the ratios of your weights mean something.
+#[pyfunction]
+fn relative_weights<'py>(
+    py: Python<'py>,
+    w: PyReadonlyArray1<'py, f64>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    Ok(PyArray1::from_vec(
+        py,
+        infimix::dpmm::relative_weights(w.as_slice()?),
+    ))
+}
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(fit_mixture, m)?)?;
@@ -697,6 +732,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(mixture_sample, m)?)?;
     m.add_function(wrap_pyfunction!(check_bounds, m)?)?;
     m.add_function(wrap_pyfunction!(algorithms, m)?)?;
+    m.add_function(wrap_pyfunction!(weight_scale_warning, m)?)?;
+    m.add_function(wrap_pyfunction!(relative_weights, m)?)?;
     m.add_class::<AskTellRun>()?;
     m.add_class::<BuiltinProblem>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

@@ -263,3 +263,28 @@ def test_check_estimator(method):
     xfailed = {r["check_name"] for r in results if r["status"] == "xfail"}
     assert xfailed == set(EXPECTED_FAILED_CHECKS[method])
     assert sum(r["status"] == "passed" for r in results) >= 45
+
+
+@pytest.mark.parametrize("method", ["gibbs", "vi"])
+@pytest.mark.parametrize("d", [5, 20, 60])
+def test_one_gaussian_is_one_cluster_in_any_dimension(method, d):
+    # The learned prior: the old fixed default cut 500 points of one standard
+    # Gaussian into 463 clusters at d = 10 and 500 at d = 100.
+    X = np.random.default_rng(d).standard_normal((300, d))
+    m = DirichletProcessGaussianMixture(method, random_state=0).fit(X)
+    assert m.n_components_ == 1
+
+
+@pytest.mark.parametrize("method", ["gibbs", "vi"])
+def test_relative_weights_warn_and_rescaled_fit_the_unweighted_data(method):
+    from infimix import relative_weights
+
+    X, y = blobs()
+    w = np.full(len(X), 1.0 / len(X))
+    with pytest.warns(UserWarning, match="multiplicities"):
+        DirichletProcessGaussianMixture(method, random_state=3).fit(X, sample_weight=w)
+    m = DirichletProcessGaussianMixture(method, random_state=3).fit(
+        X, sample_weight=relative_weights(w)
+    )
+    np.testing.assert_allclose(relative_weights(w), 1.0)
+    assert adjusted_rand_score(y, m.labels_) == 1.0

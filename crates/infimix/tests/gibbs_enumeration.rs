@@ -9,7 +9,7 @@
 use infimix::dpmm::concentration::Concentration;
 use infimix::dpmm::gibbs::SplitMergeParams;
 use infimix::dpmm::gibbs::{GibbsParams, GibbsSampler, Init, Variant};
-use infimix::niw::{NiwPrior, WeightedStats};
+use infimix::niw::{HyperPoint, NiwHyperprior, NiwPrior, WeightedStats};
 use infimix::special::ln_gamma;
 use rand::SeedableRng;
 use rand::rngs::ChaCha8Rng;
@@ -55,11 +55,22 @@ fn exact_posterior(
     alpha: f64,
     unweighted_crp: bool,
 ) -> HashMap<Vec<usize>, f64> {
+    let joints = partition_log_joints(prior, data, weights, alpha, unweighted_crp);
+    normalise(joints)
+}
+
+/// ln p(z, x) + const for every partition z of the points.
+fn partition_log_joints(
+    prior: &NiwPrior,
+    data: &[f64],
+    weights: &[f64],
+    alpha: f64,
+    unweighted_crp: bool,
+) -> Vec<(Vec<usize>, f64)> {
     let d = prior.dim();
     let n = weights.len();
-    let mut logp = Vec::new();
-    let parts = partitions(n);
-    for z in &parts {
+    let mut out = Vec::new();
+    for z in partitions(n) {
         let k = z.iter().max().unwrap() + 1;
         let mut lp = 0.0;
         for c in 0..k {
@@ -78,14 +89,20 @@ fn exact_posterior(
             };
             lp += alpha.ln() + crp + prior.log_marginal_likelihood(&s).unwrap();
         }
-        logp.push(lp);
+        out.push((z, lp));
     }
-    let m = logp.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-    let z: f64 = logp.iter().map(|l| (l - m).exp()).sum();
-    parts
-        .into_iter()
-        .zip(logp)
-        .map(|(p, l)| (p, (l - m).exp() / z))
+    out
+}
+
+/// Normalised probabilities from log weights.
+fn normalise<K: std::hash::Hash + Eq>(logp: Vec<(K, f64)>) -> HashMap<K, f64> {
+    let m = logp
+        .iter()
+        .map(|(_, l)| *l)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let z: f64 = logp.iter().map(|(_, l)| (l - m).exp()).sum();
+    logp.into_iter()
+        .map(|(k, l)| (k, (l - m).exp() / z))
         .collect()
 }
 
@@ -275,4 +292,95 @@ fn two_dimensional_weighted_with_split_merge() {
     );
     let t = tv(&exact, &freq);
     assert!(t < THRESHOLD, "tv {t}");
+}
+
+/// The learned prior: the chain over (partition, hyperparameters) against the
+/// exact joint posterior p(z, h | x) ∝ p(h) alpha^K prod_k Gamma(W_k) m(X_k | h),
+/// p(h) uniform on a small grid of c, g and kappa_0 (every Gibbs step of the
+/// hyperprior: both blocks), weighted points, split-merge on.
+#[test]
+fn learned_prior_weighted_with_split_merge() {
+    let data = vec![-1.0, -0.6, 0.4, 1.1, 2.5];
+    let hp = NiwHyperprior::new(
+        vec![0.3],
+        vec![1.2],
+        vec![0.05, 0.3, 1.5],
+        vec![1.0, 6.0],
+        vec![0.02, 0.5],
+        HyperPoint {
+            c: 0,
+            g: 0,
+            kappa: 0,
+        },
+    )
+    .unwrap();
+    let (cg, gg, kg) = hp.grids();
+    let (cg, gg, kg) = (cg.to_vec(), gg.to_vec(), kg.to_vec());
+    let mut joint = Vec::new();
+    for c in 0..cg.len() {
+        for g in 0..gg.len() {
+            for kappa in 0..kg.len() {
+                let prior = hp.prior(HyperPoint { c, g, kappa }).unwrap();
+                for (z, lp) in partition_log_joints(&prior, &data, &WEIGHTS, ALPHA, false) {
+                    joint.push(((z, c, g, kappa), lp));
+                }
+            }
+        }
+    }
+    let exact = normalise(joint);
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let mut s = GibbsSampler::new(
+        hp,
+        &data,
+        Some(&WEIGHTS),
+        params(true, Variant::Collapsed),
+        &Init::OneCluster,
+        &mut rng,
+    )
+    .unwrap();
+    let index = |grid: &[f64], v: f64| grid.iter().position(|&x| x == v).unwrap();
+    let steps = 80_000;
+    let mut freq: HashMap<(Vec<usize>, usize, usize, usize), f64> = HashMap::new();
+    for t in 0..steps + steps / 20 {
+        s.sweep(&mut rng).unwrap();
+        if t >= steps / 20 {
+            let (c, g, kappa) = s.hyperparameters().unwrap();
+            let key = (
+                canonical(&s.labels()),
+                index(&cg, c),
+                index(&gg, g),
+                index(&kg, kappa),
+            );
+            *freq.entry(key).or_insert(0.0) += 1.0 / steps as f64;
+        }
+    }
+    let mut keys: Vec<_> = exact.keys().chain(freq.keys()).cloned().collect();
+    keys.sort();
+    keys.dedup();
+    let t: f64 = 0.5
+        * keys
+            .iter()
+            .map(|k| (exact.get(k).unwrap_or(&0.0) - freq.get(k).unwrap_or(&0.0)).abs())
+            .sum::<f64>();
+    // 52 partitions x 12 grid points: the Monte-Carlo TV at this length is about 0.02.
+    assert!(t < 0.045, "tv {t}");
+    // The hyperparameters' marginal alone, which a wrong conditional shifts first.
+    let mut marg_exact = [0.0; 12];
+    let mut marg_freq = [0.0; 12];
+    for ((_, c, g, kappa), p) in &exact {
+        marg_exact[(c * 2 + g) * 2 + kappa] += p;
+    }
+    for ((_, c, g, kappa), p) in &freq {
+        marg_freq[(c * 2 + g) * 2 + kappa] += p;
+    }
+    let tv_h: f64 = 0.5
+        * marg_exact
+            .iter()
+            .zip(&marg_freq)
+            .map(|(a, b)| (a - b).abs())
+            .sum::<f64>();
+    assert!(
+        tv_h < 0.02,
+        "tv of the hyperparameters {tv_h}: {marg_exact:?} vs {marg_freq:?}"
+    );
 }

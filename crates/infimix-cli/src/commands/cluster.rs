@@ -9,6 +9,7 @@ use infimix::dpmm::concentration::Concentration;
 use infimix::dpmm::gibbs::{Estimate, GibbsFitParams, GibbsParams, Init, fit_gibbs_observed};
 use infimix::dpmm::mixture::Mixture;
 use infimix::dpmm::vi::{ViParams, fit_vi};
+use infimix::dpmm::{relative_weights, weight_scale_warning};
 use infimix::niw::NiwPrior;
 use infimix_experiments::args::{PriorKind, SamplerArgs, concentration, parse_gamma};
 use infimix_io::csv::{self as io, Points};
@@ -72,6 +73,12 @@ pub struct Args {
     #[arg(long, value_name = "FILE")]
     pub weights: Option<PathBuf>,
 
+    /// Read --weights as relative weights: rescaled to sum to the number of points
+    /// with positive weight (only their ratios count). Without it, weights that sum
+    /// to less than half the number of points get a warning.
+    #[arg(long, requires = "weights")]
+    pub relative_weights: bool,
+
     /// Where to write the fitted model as JSON: the components (weight, mean,
     /// covariance) and the settings of the run.
     #[arg(long, short, value_name = "FILE")]
@@ -82,12 +89,17 @@ pub struct Args {
     #[arg(long, short, value_name = "FILE")]
     pub plot: Option<PathBuf>,
 
-    /// The Normal-inverse-Wishart prior. `default`: set from the data (mu_0 = data
-    /// mean, kappa_0 = 0.01, nu_0 = d + 2, Psi_0 = diag(data variance) / 16, so a
-    /// cluster's spread is a priori a quarter of the data's); works on unscaled data.
-    /// `thesis`: NIW(0, 4.5, I, d + 1) as in the thesis (section 5.3), which assumes
-    /// data of unit scale near the origin.
-    #[arg(long, value_enum, default_value_t = PriorKind::Default)]
+    /// The Normal-inverse-Wishart prior. `learned` (the default): the prior's
+    /// scale is learned from the data, so that it is right in any dimension and on
+    /// any scale: Psi_0 = c g diag(data variance) and nu_0 = d + 1 + g, with the
+    /// cluster scale c, the shape tie g and the mean precision kappa_0 resampled
+    /// every sweep under a log-uniform hyperprior (Gibbs) or set to their most
+    /// likely values every iteration (VI); the model file gives the values reached.
+    /// `data`: the fixed prior NIW(data mean, 0.01, diag(data variance) / 16, d + 2)
+    /// (a cluster's spread a quarter of the data's; right in 2 dimensions, too small
+    /// in 10 or more). `thesis`: NIW(0, 4.5, I, d + 1) as in the thesis (section
+    /// 5.3), which assumes data of unit scale near the origin.
+    #[arg(long, value_enum, default_value_t = PriorKind::Learned)]
     pub prior: PriorKind,
 
     /// Which state of the Gibbs chain to report: the visited state of highest joint
@@ -141,7 +153,8 @@ impl From<EstimateArg> for Estimate {
     }
 }
 
-/// The prior as written in model files (Psi_0 as rows).
+/// The prior as written in model files (Psi_0 as rows): the fitted state's
+/// prior, and for a learned prior the hyperparameters it was reached at.
 #[derive(Debug, Serialize)]
 pub struct PriorInfo {
     pub kind: &'static str,
@@ -149,10 +162,20 @@ pub struct PriorInfo {
     pub kappa_0: f64,
     pub psi_0: Vec<Vec<f64>>,
     pub nu_0: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub hyperparameters: Option<Hyperparameters>,
+}
+
+/// The learned hyperparameters: E[Sigma] = c diag(data variance), nu_0 = d + 1 + g.
+#[derive(Debug, Serialize)]
+pub struct Hyperparameters {
+    pub c: f64,
+    pub g: f64,
+    pub kappa_0: f64,
 }
 
 impl PriorInfo {
-    pub fn new(kind: PriorKind, p: &NiwPrior) -> Self {
+    pub fn new(kind: PriorKind, p: &NiwPrior, hyper: Option<(f64, f64, f64)>) -> Self {
         let d = p.dim();
         PriorInfo {
             kind: kind.name(),
@@ -160,6 +183,7 @@ impl PriorInfo {
             kappa_0: p.kappa_0(),
             psi_0: p.psi_0().chunks(d).map(<[f64]>::to_vec).collect(),
             nu_0: p.nu_0(),
+            hyperparameters: hyper.map(|(c, g, kappa_0)| Hyperparameters { c, g, kappa_0 }),
         }
     }
 }
@@ -237,6 +261,8 @@ enum FitInfo {
 
 struct Outcome {
     mixture: Mixture,
+    /// The prior of the reported state.
+    prior: PriorInfo,
     labels: Vec<usize>,
     info: FitInfo,
     /// For the summary line.
@@ -270,18 +296,27 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
         Some(w) => Some(io::read_weights(w, points.n, &args.input)?),
         None => None,
     };
+    let weights = weights.map(|w| {
+        if args.relative_weights {
+            relative_weights(&w)
+        } else {
+            w
+        }
+    });
+    if let Some(msg) = weights.as_deref().and_then(weight_scale_warning) {
+        eprintln!("warning: {msg}");
+    }
     let prior = args
         .prior
         .build(&points.data, points.d, weights.as_deref())
         .with_context(|| format!("cannot set the prior from {}", args.input.display()))?;
-    let prior_info = PriorInfo::new(args.prior, &prior);
 
     let mut rng = ChaCha8Rng::seed_from_u64(args.seed);
     let fit = match args.method {
         Method::Gibbs => {
             let params = GibbsFitParams {
                 sampler: args.sampler.params(conc),
-                init: Init::Sequential,
+                init: Init::default(),
                 sweeps: args.sweeps,
                 estimate: args.estimate.into(),
             };
@@ -300,6 +335,7 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
             bar.finish_and_clear();
             let r = r.with_context(|| format!("cannot cluster {}", args.input.display()))?;
             Outcome {
+                prior: PriorInfo::new(args.prior, &r.prior, r.hyperparameters),
                 info: FitInfo::Gibbs {
                     clusters: r.mixture.n_components(),
                     alpha: r.alpha,
@@ -330,6 +366,7 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
             spinner.finish_and_clear();
             let r = r.with_context(|| format!("cannot cluster {}", args.input.display()))?;
             Outcome {
+                prior: PriorInfo::new(args.prior, &r.prior, r.hyperparameters),
                 info: FitInfo::Vi {
                     clusters: r.mixture.n_components(),
                     alpha: r.alpha,
@@ -376,7 +413,7 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
                     tol: args.tol,
                 }),
                 seed: args.seed,
-                prior: prior_info,
+                prior: fit.prior,
                 input: args.input.display().to_string(),
                 weights: args.weights.as_ref().map(|w| w.display().to_string()),
             },

@@ -50,7 +50,7 @@ impl Problem {
     }
 }
 
-pub(super) const PRIORS: [PriorKind; 2] = [PriorKind::Thesis, PriorKind::Default];
+pub(super) const PRIORS: [PriorKind; 3] = [PriorKind::Thesis, PriorKind::Data, PriorKind::Learned];
 /// A cluster "counts" when it holds more than this fraction of the data (thesis 6.1).
 pub(super) const BIG: f64 = 0.05;
 

@@ -170,10 +170,15 @@ pub fn run(problem: Problem, args: &Args, reporter: &dyn Reporter) -> Result<()>
             .collect();
         let prior_description = match kind {
             PriorKind::Thesis => format!("NIW(0, 4.5, I, {}) (thesis 5.3)", d + 1),
-            PriorKind::Default => format!(
+            PriorKind::Data => format!(
                 "NiwPrior::from_data: NIW(data mean, 0.01, diag(data variance) / 16, {})",
                 d + 2
             ),
+            PriorKind::Learned => {
+                "NiwHyperprior::from_data: Psi_0 = c g diag(data variance), nu_0 = d + 1 + g, \
+                 (c, g, kappa_0) resampled on grids"
+                    .to_string()
+            }
         };
         let s = PriorSummary {
             prior: kind.name(),

@@ -12,7 +12,7 @@
 The numerical work is done in Rust (the ``infimix`` crate) by ``infimix._core``.
 """
 
-from ._core import __version__, algorithms
+from ._core import __version__, algorithms, relative_weights
 from .mixture import DirichletProcessGaussianMixture
 from .optimizer import OptimizeResult, Optimizer
 from .problems import Problem
@@ -24,4 +24,5 @@ __all__ = [
     "Problem",
     "__version__",
     "algorithms",
+    "relative_weights",
 ]

@@ -53,6 +53,15 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
         ``weight_concentration_prior`` is None (resampled every sweep by
         Escobar and West's method for Gibbs, updated variationally for VI),
         started at its mean shape / rate.
+    mean_prior, mean_precision_prior, degrees_of_freedom_prior, covariance_prior
+        The Normal-inverse-Wishart prior. With all four None (the default) the
+        prior is **learned** from the data, so that it is right in any
+        dimension and on any scale: mu_0 = the data mean, kappa_0 = 0.01,
+        Psi_0 = c g diag(data variance) and nu_0 = n_features + 1 + g, with
+        the cluster scale c and the shape tie g resampled every sweep under a
+        log-uniform hyperprior (Gibbs) or set to their most likely values
+        (VI); see docs/algorithm.md. With any of them given the prior is fixed,
+        and the others take the data-scaled defaults below.
     mean_prior : array-like of shape (n_features,) or None, default=None
         mu_0, the prior mean of the component means. None: the (weighted) data
         mean.
@@ -62,13 +71,14 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
         cluster widths of the data mean).
     degrees_of_freedom_prior : float or None, default=None
         nu_0 (> n_features - 1) of the inverse-Wishart prior on the
-        covariances. None: n_features + 2, the smallest integer for which the
-        prior mean of a covariance exists.
+        covariances. None: n_features + 2 in a fixed prior, the smallest
+        integer for which the prior mean of a covariance exists.
     covariance_prior : float, array-like of shape (n_features,) or (n_features, n_features), or None, default=None
         Psi_0, the scale matrix of the inverse-Wishart prior (a float means
-        that multiple of the identity, a vector that diagonal). None:
-        diag(data variance) / 16, so a priori a component's standard deviation
-        is a quarter of the data's in each coordinate: works on unscaled data.
+        that multiple of the identity, a vector that diagonal). None in a
+        fixed prior: diag(data variance) / 16 (a component's standard
+        deviation a quarter of the data's in each coordinate; right in two
+        dimensions, too small in ten or more).
     random_state : int, RandomState instance or None, default=None
         The seed of the sampler (the generator is ChaCha8, seeded with this
         integer; the same seed gives the same fit, as the Rust library and the
@@ -189,6 +199,10 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
             sample_weight = np.ascontiguousarray(
                 _check_sample_weight(sample_weight, X, dtype=np.float64, ensure_non_negative=True)
             )
+            message = _core.weight_scale_warning(sample_weight)
+            if message is not None:
+                warnings.warn(message.replace("`infimix cluster --relative-weights`, ", ""),
+                              UserWarning, stacklevel=3)
         max_iter = DEFAULT_MAX_ITER[self.method] if self.max_iter is None else self.max_iter
         alpha = self.weight_concentration_prior
         result = _core.fit_mixture(

@@ -28,3 +28,54 @@ pub(crate) fn checked_weights(
 pub(crate) fn sq_dist(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(u, v)| (u - v) * (u - v)).sum()
 }
+
+/// Sample weights are multiplicities (weight 2 counts like a duplicated point,
+/// scikit-learn's `sample_weight` convention), so weights that sum to much less
+/// than the number of points make the data count like few points and the prior
+/// dominate: relative weights that sum to 1 put every point in a cluster of its
+/// own. A warning that says what to do when the weights sum to less than half the
+/// number of points with positive weight, `None` otherwise.
+pub fn weight_scale_warning(weights: &[f64]) -> Option<String> {
+    let total: f64 = weights.iter().sum();
+    let n = weights.iter().filter(|&&w| w > 0.0).count();
+    (total.is_finite() && total < 0.5 * n as f64).then(|| {
+        format!(
+            "the weights sum to {total:.4} for {n} weighted points: weights are multiplicities \
+             (weight 2 counts like a duplicated point), so the data counts like {total:.4} points \
+             and the prior dominates the fit; if they are relative weights, rescale them to sum \
+             to the number of points (`infimix cluster --relative-weights`, \
+             `infimix.relative_weights(w)` in Python)"
+        )
+    })
+}
+
+/// Relative weights rescaled to multiplicities that sum to the number of points
+/// with positive weight (their ratios, which are all relative weights say, kept).
+/// Weights that sum to zero are returned as they are (the fit reports them).
+pub fn relative_weights(weights: &[f64]) -> Vec<f64> {
+    let total: f64 = weights.iter().sum();
+    let n = weights.iter().filter(|&&w| w > 0.0).count();
+    if !(total > 0.0 && total.is_finite()) {
+        return weights.to_vec();
+    }
+    weights.iter().map(|w| w * n as f64 / total).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn weights_that_sum_to_one_warn_and_rescale_to_the_point_count() {
+        let w = [0.25, 0.25, 0.5, 0.0];
+        let msg = weight_scale_warning(&w).unwrap();
+        assert!(
+            msg.contains("sum to 1.0000") && msg.contains("--relative-weights"),
+            "{msg}"
+        );
+        assert_eq!(relative_weights(&w), vec![0.75, 0.75, 1.5, 0.0]);
+        assert!(weight_scale_warning(&relative_weights(&w)).is_none());
+        assert!(weight_scale_warning(&[1.0, 2.0, 0.5]).is_none());
+        assert!(weight_scale_warning(&[0.0, 0.0]).is_none());
+    }
+}

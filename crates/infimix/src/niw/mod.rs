@@ -37,11 +37,13 @@
 //! `cache`.
 
 mod cache;
+mod hyper;
 mod posterior;
 mod prior;
 mod stats;
 
 pub use cache::ClusterCache;
+pub use hyper::{BaseMeasure, HyperPoint, NiwHyperprior};
 pub use posterior::NiwPosterior;
 pub use prior::{NiwParams, NiwPrior, check_data};
 pub use stats::WeightedStats;

@@ -128,27 +128,10 @@ impl NiwPrior {
     ///   quarter of the data's in each coordinate. A coordinate of zero variance gets
     ///   the variance 1e-12 (1 + mean^2) so that the prior stays proper.
     pub fn from_data(data: &[f64], d: usize, weights: Option<&[f64]>) -> Result<Self> {
-        let n = check_data(data, d, weights)?;
-        let mut stats = WeightedStats::new(d);
-        for i in 0..n {
-            let w = weights.map_or(1.0, |w| w[i]);
-            stats.observe(&data[i * d..(i + 1) * d], w);
-        }
-        if !(stats.weight() > 0.0) {
-            return Err(Error::input(
-                "the sample weights sum to zero; give at least one positive weight",
-            ));
-        }
-        let mean = stats.mean().to_vec();
+        let (mean, var) = super::hyper::mean_and_variance(data, d, weights)?;
         let mut psi = vec![0.0; d * d];
         for j in 0..d {
-            let var = stats.scatter()[j * d + j] / stats.weight();
-            let var = if var > 0.0 {
-                var
-            } else {
-                1e-12 * (1.0 + mean[j] * mean[j])
-            };
-            psi[j * d + j] = var / 16.0;
+            psi[j * d + j] = var[j] / 16.0;
         }
         Self::new(mean, 0.01, psi, d as f64 + 2.0)
     }

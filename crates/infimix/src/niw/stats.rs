@@ -42,6 +42,19 @@ impl WeightedStats {
         s
     }
 
+    /// Statistics given by their parts: total weight `w` (finite, >= 0), mean and
+    /// scatter (row-major d x d) of lengths d and d^2.
+    pub fn from_parts(w: f64, mean: Vec<f64>, scatter: Vec<f64>) -> Self {
+        let d = mean.len();
+        debug_assert_eq!(scatter.len(), d * d);
+        WeightedStats {
+            d,
+            w,
+            mean,
+            scatter,
+        }
+    }
+
     /// Total weight W.
     pub fn weight(&self) -> f64 {
         self.w

@@ -11,7 +11,7 @@ use infimix::dist::wishart::InverseWishart;
 use infimix::dpmm::gibbs::{GibbsParams, GibbsSampler, Init};
 use infimix::dpmm::vi::{ViParams, ViState};
 use infimix::metrics::clustering::nmi;
-use infimix::niw::NiwPrior;
+use infimix::niw::NiwHyperprior;
 use nalgebra::DMatrix;
 use rand::SeedableRng;
 use rand::rngs::ChaCha8Rng;
@@ -31,16 +31,11 @@ pub enum Method {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum Start {
     /// Burn in on a random subsample of 2000 points (20 sweeps), then seat the
-    /// others sequentially (`Init::Subsample`).
+    /// others sequentially (`Init::Subsample`, the default of `infimix cluster`).
     Subsample,
     /// One sequential pass over all points (`Init::Sequential`).
     Sequential,
 }
-
-/// Points and sweeps of `--init subsample`.
-pub const SUBSAMPLE_POINTS: usize = 2000;
-/// Sweeps on the subsample of `--init subsample`.
-pub const SUBSAMPLE_SWEEPS: usize = 20;
 
 /// Arguments of `infimix bench cluster`.
 #[derive(Debug, Parser)]
@@ -172,7 +167,8 @@ pub fn run(_ctx: &Context, args: Args) -> Result<()> {
     if let Some(path) = &args.save_data {
         save_data(path, &data, &truth, args.d)?;
     }
-    let prior = NiwPrior::from_data(&data, args.d, None)?;
+    // The prior of `infimix cluster`: learned.
+    let prior = NiwHyperprior::from_data(&data, args.d, None)?;
     let mut rng = ChaCha8Rng::seed_from_u64(args.seed);
     rng.set_stream(2);
     let pool = rayon::ThreadPoolBuilder::new()
@@ -193,10 +189,7 @@ pub fn run(_ctx: &Context, args: Args) -> Result<()> {
                     params.split_merge.proposals_per_sweep = p;
                 }
                 let init = match args.init {
-                    Start::Subsample => Init::Subsample {
-                        points: SUBSAMPLE_POINTS,
-                        sweeps: SUBSAMPLE_SWEEPS,
-                    },
+                    Start::Subsample => Init::default(),
                     Start::Sequential => Init::Sequential,
                 };
                 let mut s = GibbsSampler::new(prior, &data, None, params, &init, &mut rng)?;

@@ -6,7 +6,7 @@ use super::params::{GibbsParams, Init};
 use super::sampler::{GibbsSampler, SweepStats};
 use crate::dpmm::mixture::Mixture;
 use crate::error::{Error, Result};
-use crate::niw::NiwPrior;
+use crate::niw::{BaseMeasure, NiwPrior};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
@@ -25,6 +25,11 @@ pub struct GibbsFit {
     pub chosen_sweep: usize,
     /// ln p(z, x | alpha) of the chosen state.
     pub log_joint: f64,
+    /// The hyperparameters (c, g, kappa_0) of the chosen state when the prior is
+    /// learned ([`crate::niw::NiwHyperprior`]).
+    pub hyperparameters: Option<(f64, f64, f64)>,
+    /// The prior of the chosen state (when it is learned, at its hyperparameters).
+    pub prior: NiwPrior,
 }
 
 /// Which state of the chain [`fit_gibbs`] returns.
@@ -54,8 +59,8 @@ pub struct GibbsFitParams {
 }
 
 impl Default for GibbsFitParams {
-    /// The default sampler from a sequential start, 100 sweeps (as the CLI's
-    /// `cluster` command), the state of highest joint density.
+    /// The default sampler from the default start ([`Init::default`]), 100 sweeps
+    /// (as the CLI's `cluster` command), the state of highest joint density.
     fn default() -> Self {
         GibbsFitParams {
             sampler: GibbsParams::default(),
@@ -80,7 +85,7 @@ impl GibbsFitParams {
 /// as `params.init` says, `params.sweeps` sweeps ([`run_chain`]), and the state
 /// `params.estimate` chooses as a fitted mixture.
 pub fn fit_gibbs<R: Rng + ?Sized>(
-    prior: NiwPrior,
+    prior: impl Into<BaseMeasure>,
     data: &[f64],
     weights: Option<&[f64]>,
     params: &GibbsFitParams,
@@ -93,7 +98,7 @@ pub fn fit_gibbs<R: Rng + ?Sized>(
 /// statistics after every sweep (for progress bars and traces); the same draws
 /// and the same result.
 pub fn fit_gibbs_observed<R: Rng + ?Sized>(
-    prior: NiwPrior,
+    prior: impl Into<BaseMeasure>,
     data: &[f64],
     weights: Option<&[f64]>,
     params: &GibbsFitParams,
@@ -103,9 +108,18 @@ pub fn fit_gibbs_observed<R: Rng + ?Sized>(
     params.validate()?;
     let (sampler, init) = (params.sampler.clone(), &params.init);
     let mut s = GibbsSampler::new(prior, data, weights, sampler, init, rng)?;
-    let keep = |s: &GibbsSampler| Ok((s.labels(), s.mixture()?, s.alpha()));
+    let keep = |s: &GibbsSampler| {
+        let prior = s.prior().clone();
+        Ok((
+            s.labels(),
+            s.mixture()?,
+            s.alpha(),
+            s.hyperparameters(),
+            prior,
+        ))
+    };
     let run = run_chain(&mut s, params.sweeps, params.estimate, rng, keep, on_sweep)?;
-    let (labels, mixture, alpha) = run.kept;
+    let (labels, mixture, alpha, hyperparameters, prior) = run.kept;
     Ok(GibbsFit {
         mixture,
         labels,
@@ -113,6 +127,8 @@ pub fn fit_gibbs_observed<R: Rng + ?Sized>(
         trace: run.trace,
         chosen_sweep: run.chosen_sweep,
         log_joint: run.log_joint,
+        hyperparameters,
+        prior,
     })
 }
 

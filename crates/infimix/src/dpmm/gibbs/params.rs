@@ -29,13 +29,15 @@ pub enum Weighting {
     StatisticsOnly,
 }
 
-/// How the labels start.
-#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
+/// How the labels start. The default is [`Init::Subsample`] with
+/// [`Init::SUBSAMPLE_POINTS`] points and [`Init::SUBSAMPLE_SWEEPS`] sweeps, which
+/// is [`Init::Sequential`] for data of at most that many points: the start that
+/// `infimix cluster`, `infimix bench cluster` and the Python estimator share.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Init {
     /// Each point in turn is seated by the collapsed conditional given the points
     /// before it (one sequential pass of the Chinese restaurant process).
-    #[default]
     Sequential,
     /// All points in one cluster.
     OneCluster,
@@ -67,6 +69,22 @@ pub enum Init {
         /// Sweeps on the subsample.
         sweeps: usize,
     },
+}
+
+impl Init {
+    /// The subsample size of the default start.
+    pub const SUBSAMPLE_POINTS: usize = 2000;
+    /// The sweeps on the subsample of the default start.
+    pub const SUBSAMPLE_SWEEPS: usize = 20;
+}
+
+impl Default for Init {
+    fn default() -> Self {
+        Init::Subsample {
+            points: Init::SUBSAMPLE_POINTS,
+            sweeps: Init::SUBSAMPLE_SWEEPS,
+        }
+    }
 }
 
 /// Settings of the Gibbs sampler.

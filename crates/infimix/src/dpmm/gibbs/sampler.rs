@@ -21,7 +21,7 @@ use crate::dpmm::categorical::{LazyCategorical, sample_log_categorical};
 use crate::dpmm::checked_weights;
 use crate::dpmm::mixture::Mixture;
 use crate::error::Result;
-use crate::niw::{ClusterCache, NiwPrior};
+use crate::niw::{BaseMeasure, ClusterCache, HyperPoint, NiwHyperprior, NiwPrior, WeightedStats};
 use crate::special::ln_gamma;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
@@ -62,6 +62,9 @@ pub struct GibbsSampler {
     /// Per point: ln Gamma(w_i) + ln m(x_i), the new-table term without ln alpha.
     new_table: Vec<f64>,
     alpha: f64,
+    /// The hyperprior and the current grid point when the prior is learned
+    /// ([`crate::niw::NiwHyperprior`]); `prior` is then the prior at that point.
+    hyper: Option<(NiwHyperprior, HyperPoint)>,
     /// Component parameters theta_k of the uncollapsed sampler, per slot.
     theta: Vec<Option<MvNormal>>,
     sweeps_done: usize,
@@ -83,8 +86,10 @@ const REFRESH_EVERY: usize = 10;
 impl GibbsSampler {
     /// A sampler for the points `data` (flat, n x d, point i at `data[i*d..(i+1)*d]`),
     /// optional weights (>= 0, finite, not all zero) and a starting partition.
+    /// The base measure is a fixed [`NiwPrior`] or a [`NiwHyperprior`], whose
+    /// hyperparameters are then resampled after every sweep.
     pub fn new<R: Rng + ?Sized>(
-        prior: NiwPrior,
+        base: impl Into<BaseMeasure>,
         data: &[f64],
         weights: Option<&[f64]>,
         params: GibbsParams,
@@ -92,19 +97,10 @@ impl GibbsSampler {
         rng: &mut R,
     ) -> Result<Self> {
         params.validate()?;
+        let (prior, hyper) = base.into().start()?;
         let d = prior.dim();
         let (n, weights) = checked_weights(data, d, weights)?;
         let active_points: Vec<usize> = (0..n).filter(|&i| weights[i] > 0.0).collect();
-        let empty = ClusterCache::empty(&prior);
-        let mut diff = vec![0.0; d];
-        let mut work = vec![0.0; d];
-        let mut new_table = vec![f64::NEG_INFINITY; n];
-        for &i in &active_points {
-            let w = eff_weight(params.weighting, weights[i]);
-            let ln_gamma_w = if w == 1.0 { 0.0 } else { ln_gamma(w) };
-            new_table[i] = ln_gamma_w
-                + empty.log_marginal_gain(&data[i * d..(i + 1) * d], w, &mut diff, &mut work);
-        }
         let mut s = GibbsSampler {
             alpha: params.concentration.initial(),
             prior,
@@ -118,15 +114,17 @@ impl GibbsSampler {
             slots: Vec::new(),
             occupied: Vec::new(),
             free: Vec::new(),
-            new_table,
+            new_table: vec![f64::NEG_INFINITY; n],
+            hyper,
             theta: Vec::new(),
             sweeps_done: 0,
             logp: Vec::new(),
             lazy: LazyCategorical::default(),
-            diff,
-            work,
+            diff: vec![0.0; d],
+            work: vec![0.0; d],
             moves: SplitMerge::default(),
         };
+        s.set_new_table_terms();
         s.initialise(init, rng)?;
         Ok(s)
     }
@@ -151,9 +149,32 @@ impl GibbsSampler {
     pub fn sweeps_done(&self) -> usize {
         self.sweeps_done
     }
-    /// The prior.
+    /// The prior (when it is learned, the prior at the current hyperparameters).
     pub fn prior(&self) -> &NiwPrior {
         &self.prior
+    }
+    /// The current hyperparameters (c, g, kappa_0) when the prior is learned
+    /// ([`NiwHyperprior`]).
+    pub fn hyperparameters(&self) -> Option<(f64, f64, f64)> {
+        self.hyper.as_ref().map(|(hp, at)| hp.values(*at))
+    }
+
+    /// The new-table term of every point under the current prior:
+    /// ln Gamma(w_i) + ln m(x_i).
+    fn set_new_table_terms(&mut self) {
+        let d = self.d;
+        let empty = ClusterCache::empty(&self.prior);
+        for &i in &self.active_points {
+            let w = eff_weight(self.params.weighting, self.weights[i]);
+            let ln_gamma_w = if w == 1.0 { 0.0 } else { ln_gamma(w) };
+            self.new_table[i] = ln_gamma_w
+                + empty.log_marginal_gain(
+                    &self.data[i * d..(i + 1) * d],
+                    w,
+                    &mut self.diff,
+                    &mut self.work,
+                );
+        }
     }
     /// The per-point weights.
     pub fn weights(&self) -> &[f64] {
@@ -326,14 +347,19 @@ impl GibbsSampler {
         } else {
             SplitMergeStats::default()
         };
+        // The hyperparameters from p(h | z, x) (theta integrated out), then for the
+        // uncollapsed sampler theta from p(theta | z, x, h): one blocked draw of
+        // (h, theta) given the labels.
+        let prior_changed = self.update_hyperparameters(rng)?;
         if self.params.variant == Variant::Uncollapsed {
             self.sample_thetas(rng)?;
         }
         // The collapsed sampler updates the caches only when a point moves, so
         // rounding builds up slowly: a fresh factorisation every few sweeps is enough
         // (it costs O(n d^2), a tenth of a sweep at d = 2).
-        if self.params.variant == Variant::Uncollapsed
-            || (self.sweeps_done + 1).is_multiple_of(REFRESH_EVERY)
+        if !prior_changed
+            && (self.params.variant == Variant::Uncollapsed
+                || (self.sweeps_done + 1).is_multiple_of(REFRESH_EVERY))
         {
             self.refresh_caches()?;
         }
@@ -379,19 +405,64 @@ impl GibbsSampler {
     /// Rebuilds every cluster's cache from its points, so that rounding in the
     /// rank-one updates cannot accumulate across sweeps.
     fn refresh_caches(&mut self) -> Result<()> {
+        let (stats, counts) = self.slot_stats();
+        self.set_caches(&stats, &counts)
+    }
+
+    /// The weighted statistics and point counts of every slot, from its points.
+    fn slot_stats(&self) -> (Vec<WeightedStats>, Vec<usize>) {
         let d = self.d;
-        let mut stats: Vec<crate::niw::WeightedStats> =
-            vec![crate::niw::WeightedStats::new(d); self.slots.len()];
+        let mut stats = vec![WeightedStats::new(d); self.slots.len()];
         let mut counts = vec![0usize; self.slots.len()];
         for &i in &self.active_points {
             let k = self.labels[i];
             stats[k].observe(&self.data[i * d..(i + 1) * d], self.weights[i]);
             counts[k] += 1;
         }
+        (stats, counts)
+    }
+
+    /// Sets every occupied slot's cache from its statistics under the current prior.
+    fn set_caches(&mut self, stats: &[WeightedStats], counts: &[usize]) -> Result<()> {
         for &k in &self.occupied {
             self.slots[k].set_from_stats(&self.prior, &stats[k], counts[k])?;
         }
         Ok(())
+    }
+
+    /// When the prior is learned: one Gibbs update of the hyperparameters given
+    /// the partition ([`NiwHyperprior::resample`]); if they moved, every cache,
+    /// free slot and new-table term is rebuilt under the new prior. Returns whether
+    /// the prior changed.
+    fn update_hyperparameters<R: Rng + ?Sized>(&mut self, rng: &mut R) -> Result<bool> {
+        let Some((hp, at)) = self.hyper.take() else {
+            return Ok(false);
+        };
+        let (stats, counts) = self.slot_stats();
+        let clusters: Vec<WeightedStats> =
+            self.occupied.iter().map(|&k| stats[k].clone()).collect();
+        let next = hp.resample(at, &clusters, rng);
+        let next = match next {
+            Ok(h) => h,
+            Err(e) => {
+                self.hyper = Some((hp, at));
+                return Err(e);
+            }
+        };
+        let changed = next != at;
+        if changed {
+            self.prior = hp.prior(next)?;
+            for &k in &self.free {
+                self.slots[k].reset(&self.prior);
+            }
+            self.set_new_table_terms();
+            self.moves = SplitMerge::default();
+        }
+        self.hyper = Some((hp, next));
+        if changed {
+            self.set_caches(&stats, &counts)?;
+        }
+        Ok(changed)
     }
 
     /// ln p(z | alpha) + sum_k ln m(X_k) with

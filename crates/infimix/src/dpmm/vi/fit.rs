@@ -5,7 +5,7 @@ use super::params::ViParams;
 use super::state::{ViState, ViStepStats};
 use crate::dpmm::mixture::Mixture;
 use crate::error::Result;
-use crate::niw::NiwPrior;
+use crate::niw::{BaseMeasure, NiwPrior};
 use rand::Rng;
 
 /// The result of [`fit_vi`].
@@ -29,6 +29,11 @@ pub struct ViFit {
     pub responsibilities: Vec<f64>,
     /// Per-iteration diagnostics.
     pub trace: Vec<ViStepStats>,
+    /// The prior of the final state (when it is learned, at the final
+    /// hyperparameters).
+    pub prior: NiwPrior,
+    /// The final hyperparameters (c, g, kappa_0) when the prior is learned.
+    pub hyperparameters: Option<(f64, f64, f64)>,
 }
 
 /// Fits the DP mixture by variational inference: [`ViState::new`], then
@@ -36,14 +41,30 @@ pub struct ViFit {
 /// when the ELBO's relative change is at most `params.tol` and no merge is
 /// accepted, or after `params.max_iter` iterations), and returns the fitted
 /// mixture of the final state.
+///
+/// With a learned prior ([`crate::niw::NiwHyperprior`]) two fits run from the
+/// same start and the one of higher final ELBO is returned: one updates the
+/// hyperparameters from the first iteration, the other only once the starting
+/// prior has converged. Each schedule has a data set where it stalls in a local
+/// optimum: from the start's many small pieces the first can keep a small
+/// cluster scale (one Gaussian cut into 17 pieces), and from the starting prior's
+/// few broad clusters the second can keep them (wine: ARI 0.48 where the first
+/// reaches 0.82).
 pub fn fit_vi<R: Rng + ?Sized>(
-    prior: NiwPrior,
+    prior: impl Into<BaseMeasure>,
     data: &[f64],
     weights: Option<&[f64]>,
     params: &ViParams,
     rng: &mut R,
 ) -> Result<ViFit> {
-    ViState::new(prior, data, weights, params, rng)?.fit()
+    let st = ViState::new(prior, data, weights, params, rng)?;
+    let mut eager = st.clone();
+    if !eager.activate_hyperparameters() {
+        return st.fit();
+    }
+    let (a, b) = (eager.fit()?, st.fit()?);
+    let last = |f: &ViFit| f.elbo.last().copied().unwrap_or(f64::NEG_INFINITY);
+    Ok(if last(&a) >= last(&b) { a } else { b })
 }
 
 impl ViState {
@@ -77,6 +98,14 @@ impl ViState {
                 armed = false;
             }
             if converged {
+                // A learned prior is fitted from the state the starting prior
+                // converged to: from the first iterations' many small pieces its
+                // type-II step would choose a small cluster scale and keep them.
+                if st.activate_hyperparameters() {
+                    st.clear_converged();
+                    armed = merges;
+                    continue;
+                }
                 break;
             }
         }
@@ -90,6 +119,8 @@ impl ViState {
             components: st.active_components(),
             responsibilities: st.take_responsibilities(),
             trace,
+            prior: st.prior().clone(),
+            hyperparameters: st.hyperparameters(),
         })
     }
 }

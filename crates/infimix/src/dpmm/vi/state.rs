@@ -13,7 +13,7 @@ use crate::dpmm::concentration::Concentration;
 use crate::dpmm::mixture::Mixture;
 use crate::error::{Error, Result};
 use crate::linalg::Cholesky;
-use crate::niw::{NiwPosterior, NiwPrior};
+use crate::niw::{BaseMeasure, HyperPoint, NiwHyperprior, NiwPosterior, NiwPrior};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
@@ -94,6 +94,11 @@ struct ComponentTerms {
 #[derive(Debug, Clone)]
 pub struct ViState {
     prior: NiwPrior,
+    /// The hyperprior and the current grid point when the prior is learned;
+    /// `prior` is then the prior at that point.
+    hyper: Option<(NiwHyperprior, HyperPoint)>,
+    /// Whether the iterations update the hyperparameters yet (see [`Self::fit`]).
+    hyper_active: bool,
     params: ViParams,
     d: usize,
     n: usize,
@@ -108,15 +113,18 @@ pub struct ViState {
 impl ViState {
     /// A state for the points `data` (flat, n x d, point i at `data[i*d..(i+1)*d]`)
     /// with optional weights (finite, >= 0, not all zero), initialised as
-    /// `params.init` says with draws from `rng`.
+    /// `params.init` says with draws from `rng`. The base measure is a fixed
+    /// [`NiwPrior`] or a [`NiwHyperprior`], whose hyperparameters are then set by a
+    /// type-II maximum-likelihood step in every iteration.
     pub fn new<R: Rng + ?Sized>(
-        prior: NiwPrior,
+        base: impl Into<BaseMeasure>,
         data: &[f64],
         weights: Option<&[f64]>,
         params: &ViParams,
         rng: &mut R,
     ) -> Result<Self> {
         params.validate()?;
+        let (prior, hyper) = base.into().start()?;
         let d = prior.dim();
         let (n, weights) = checked_weights(data, d, weights)?;
         let total_weight: f64 = weights.iter().sum();
@@ -158,6 +166,8 @@ impl ViState {
             },
             elbo: Vec::new(),
             prior,
+            hyper,
+            hyper_active: false,
             params: params.clone(),
         };
         st.first_moments();
@@ -214,6 +224,7 @@ impl ViState {
         };
         let len = self.elbo.len();
         let saved = self.q.clone();
+        let saved_prior = (self.prior.clone(), self.hyper.as_ref().map(|(_, at)| *at));
         change(&mut self.q.resp, self.t);
         self.first_moments();
         let mut result = self.step_after(kind);
@@ -235,9 +246,31 @@ impl ViState {
             _ => {
                 self.elbo.truncate(len);
                 self.q = saved;
+                self.prior = saved_prior.0;
+                if let (Some((_, at)), Some(was)) = (&mut self.hyper, saved_prior.1) {
+                    *at = was;
+                }
                 Ok(None)
             }
         }
+    }
+
+    /// The prior (when it is learned, the prior at the current hyperparameters).
+    pub fn prior(&self) -> &NiwPrior {
+        &self.prior
+    }
+
+    /// Starts the hyperparameter updates of a learned prior; returns whether there
+    /// were any to start.
+    pub(super) fn activate_hyperparameters(&mut self) -> bool {
+        let start = self.hyper.is_some() && !self.hyper_active;
+        self.hyper_active |= start;
+        start
+    }
+
+    /// The current hyperparameters (c, g, kappa_0) when the prior is learned.
+    pub fn hyperparameters(&self) -> Option<(f64, f64, f64)> {
+        self.hyper.as_ref().map(|(hp, at)| hp.values(*at))
     }
 
     /// The settings.

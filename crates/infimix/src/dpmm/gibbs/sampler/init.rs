@@ -6,6 +6,7 @@
 use super::{GibbsSampler, NONE};
 use crate::dpmm::gibbs::params::{Init, Variant};
 use crate::error::{Error, Result};
+use crate::niw::BaseMeasure;
 use rand::{Rng, RngExt};
 
 impl GibbsSampler {
@@ -75,7 +76,7 @@ impl GibbsSampler {
 
     /// [`Init::Subsample`]'s burn-in: `points` active points drawn uniformly
     /// without replacement (partial Fisher-Yates), a sampler with the same prior
-    /// and settings on them alone, `sweeps` sweeps, and its partition copied here.
+    /// (or hyperprior) and settings on them alone, `sweeps` sweeps, and its partition copied here.
     /// alpha stays the starting one: the subsample chain's is calibrated to its
     /// fewer points (larger for the same number of clusters) and would open
     /// needless tables when the other points are seated.
@@ -102,8 +103,12 @@ impl GibbsSampler {
             sub_data.extend_from_slice(self.point(i));
             sub_weights.push(self.weights()[i]);
         }
+        let base = match &self.hyper {
+            Some((hp, _)) => BaseMeasure::Learned(hp.clone()),
+            None => BaseMeasure::Fixed(self.prior().clone()),
+        };
         let mut sub = GibbsSampler::new(
-            self.prior().clone(),
+            base,
             &sub_data,
             Some(&sub_weights),
             self.params().clone(),
@@ -112,6 +117,12 @@ impl GibbsSampler {
         )?;
         for _ in 0..sweeps {
             sub.sweep(rng)?;
+        }
+        // A learned prior continues from where the burn-in left it.
+        if let (Some((_, at)), Some((_, here))) = (&sub.hyper, &mut self.hyper) {
+            *here = *at;
+            self.prior = sub.prior.clone();
+            self.set_new_table_terms();
         }
         let mut slot_of = vec![NONE; sub.slot_count()];
         for (r, &i) in chosen.iter().enumerate() {

@@ -10,7 +10,7 @@ use crate::dpmm::concentration::Concentration;
 use crate::dpmm::vi::CHUNK;
 use crate::error::{Error, Result};
 use crate::linalg::{Cholesky, forward_solve_sq_norm};
-use crate::niw::NiwPosterior;
+use crate::niw::{NiwPosterior, WeightedStats};
 use crate::special::{LN_2PI, digamma, ln_gamma, ln_mv_gamma, mv_digamma};
 use rayon::prelude::*;
 
@@ -53,6 +53,42 @@ impl ViState {
             add_into(&mut self.q.nk, nk);
             add_into(&mut self.q.sx, sx);
         }
+    }
+
+    /// When the prior is learned: the hyperparameters that maximise
+    /// sum_k ln m(X_k) for the components' weighted statistics (N_k, x_bar_k and
+    /// the packed lower triangle of S_k), [`crate::niw::NiwHyperprior::maximise`],
+    /// and the prior set to them.
+    fn update_hyperparameters(&mut self, xbar: &[f64], scatter: &[f64]) -> Result<()> {
+        let Some((hp, at)) = self.hyper.as_ref().filter(|_| self.hyper_active) else {
+            return Ok(());
+        };
+        let (d, t) = (self.d, self.t);
+        let tri = d * (d + 1) / 2;
+        let clusters: Vec<WeightedStats> = (0..t)
+            .filter(|&k| self.q.nk[k] > 0.0)
+            .map(|k| {
+                let mut full = vec![0.0; d * d];
+                let sk = &scatter[k * tri..(k + 1) * tri];
+                let mut p = 0;
+                for a in 0..d {
+                    for b in 0..=a {
+                        full[a * d + b] = sk[p];
+                        full[b * d + a] = sk[p];
+                        p += 1;
+                    }
+                }
+                WeightedStats::from_parts(self.q.nk[k], xbar[k * d..(k + 1) * d].to_vec(), full)
+            })
+            .collect();
+        let next = hp.maximise(*at, &clusters)?;
+        if next != *at {
+            self.prior = hp.prior(next)?;
+        }
+        if let Some((_, at)) = &mut self.hyper {
+            *at = next;
+        }
+        Ok(())
     }
 
     /// Updates q(theta), q(v) and q(alpha) from the current q(z), and the ELBO terms
@@ -108,6 +144,8 @@ impl ViState {
         for s in &partial {
             add_into(&mut scatter, s);
         }
+
+        self.update_hyperparameters(&xbar, &scatter)?;
 
         // q(theta_k): the NIW posterior (Murphy 2012, 4.210-4.213, n replaced by N_k).
         let prior = &self.prior;
