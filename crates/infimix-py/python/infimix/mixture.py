@@ -34,10 +34,11 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
     ----------
     method : {"gibbs", "vi"}, default="gibbs"
         The inference method.
-    n_components : int, default=20
+    n_components : int or None, default=None
         VI only: the truncation level, the most components the fit can use
-        (keep it well above the number of clusters you expect). Gibbs sampling
-        needs no bound.
+        (keep it well above the number of clusters you expect); None: 20.
+        Gibbs sampling needs no bound, and a value given with
+        ``method="gibbs"`` is an error rather than silently ignored.
     max_iter : int or None, default=None
         Gibbs: the number of sweeps (default 100). VI: the most iterations
         (default 200).
@@ -130,7 +131,7 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
         self,
         method="gibbs",
         *,
-        n_components=20,
+        n_components=None,
         max_iter=None,
         tol=1e-6,
         weight_concentration_prior=None,
@@ -203,6 +204,13 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
             if message is not None:
                 warnings.warn(message.replace("`infimix cluster --relative-weights`, ", ""),
                               UserWarning, stacklevel=3)
+        if self.method == "gibbs" and self.n_components is not None:
+            raise ValueError(
+                f"n_components={self.n_components!r} is the truncation of variational "
+                "inference; the Gibbs sampler has no bound on the number of components "
+                "(it infers it). Leave n_components=None, or use method='vi'."
+            )
+        n_components = 20 if self.n_components is None else self.n_components
         max_iter = DEFAULT_MAX_ITER[self.method] if self.max_iter is None else self.max_iter
         alpha = self.weight_concentration_prior
         result = _core.fit_mixture(
@@ -212,7 +220,7 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
             seed=self._seed(),
             max_iter=_count("max_iter", max_iter),
             tol=float(self.tol),
-            n_components=_count("n_components", self.n_components),
+            n_components=_count("n_components", n_components),
             alpha=None if alpha is None else float(alpha),
             alpha_prior=_pair("alpha_prior", self.alpha_prior),
             mean_prior=self._mean_prior(d),
