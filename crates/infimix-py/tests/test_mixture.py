@@ -129,7 +129,7 @@ def test_bad_weights_and_parameters_are_value_errors_with_the_reason():
         DirichletProcessGaussianMixture("em").fit(X)
     with pytest.raises(ValueError, match="n_components"):
         DirichletProcessGaussianMixture("vi", n_components=0).fit(X)
-    with pytest.raises(ValueError, match="no bound"):
+    with pytest.warns(UserWarning, match="no effect on the Gibbs sampler"):
         DirichletProcessGaussianMixture("gibbs", n_components=5).fit(X)
     with pytest.raises(ValueError, match="sampler"):
         DirichletProcessGaussianMixture(sampler="slice").fit(X)

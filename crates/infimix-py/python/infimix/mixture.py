@@ -37,8 +37,8 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
     n_components : int or None, default=None
         VI only: the truncation level, the most components the fit can use
         (keep it well above the number of clusters you expect); None: 20.
-        Gibbs sampling needs no bound, and a value given with
-        ``method="gibbs"`` is an error rather than silently ignored.
+        Gibbs sampling needs no bound: a value given with ``method="gibbs"``
+        has no effect and says so in a warning.
     max_iter : int or None, default=None
         Gibbs: the number of sweeps (default 100). VI: the most iterations
         (default 200).
@@ -205,10 +205,15 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
                 warnings.warn(message.replace("`infimix cluster --relative-weights`, ", ""),
                               UserWarning, stacklevel=3)
         if self.method == "gibbs" and self.n_components is not None:
-            raise ValueError(
+            # A warning, not an error: scikit-learn's estimator checks set
+            # n_components on every estimator that has it.
+            warnings.warn(
                 f"n_components={self.n_components!r} is the truncation of variational "
-                "inference; the Gibbs sampler has no bound on the number of components "
-                "(it infers it). Leave n_components=None, or use method='vi'."
+                "inference and has no effect on the Gibbs sampler, which has no bound on "
+                "the number of components (it infers it); leave n_components=None, or use "
+                "method='vi'",
+                UserWarning,
+                stacklevel=3,
             )
         n_components = 20 if self.n_components is None else self.n_components
         max_iter = DEFAULT_MAX_ITER[self.method] if self.max_iter is None else self.max_iter
