@@ -115,8 +115,11 @@ impl NiwPrior {
         Self::new(vec![0.0; d], 4.5, psi, d as f64 + 1.0)
     }
 
-    /// infimix's default prior, set from the (weighted) data so that it works on
-    /// unscaled data of any size:
+    /// A fixed prior set from the (weighted) data, so that it works on unscaled
+    /// data (`infimix cluster --prior data`; dp-reps's sub-policy fits). Right in
+    /// two dimensions; in ten or more its clusters are far too small a priori, and
+    /// the default of the clustering commands is the learned prior
+    /// ([`crate::niw::NiwHyperprior`]), which starts here in two dimensions:
     ///
     /// - mu_0 = the weighted data mean;
     /// - kappa_0 = 0.01: cluster means may lie anywhere within about ten cluster
