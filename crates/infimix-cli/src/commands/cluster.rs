@@ -26,7 +26,7 @@ use std::path::{Path, PathBuf};
     about = "Cluster the points of a CSV file with a Dirichlet-process mixture of Gaussians",
     long_about = "Cluster the points of a CSV file with a Dirichlet-process mixture of Gaussians \
 (Normal-inverse-Wishart base measure). The number of clusters is inferred.\n\n\
-The defaults work on data of any scale, and in any dimension the prior.s cluster scale and \
+The defaults work on data of any scale, and in any dimension the prior's cluster scale and \
 shape are learned from the data (--prior learned), the concentration alpha under a \
 Gamma(1, 1) prior, and Gibbs starts from a burn-in on 2000 random points. Weights are \
 multiplicities; relative weights need --relative-weights.\n\n\
