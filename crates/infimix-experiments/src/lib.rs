@@ -14,6 +14,7 @@
 
 pub mod args;
 pub mod clustering;
+pub mod clustering_real;
 pub mod comparison;
 pub mod demo;
 pub mod himmelblau;
