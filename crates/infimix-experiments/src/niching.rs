@@ -60,6 +60,12 @@ pub struct Args {
     /// results are those of an uninterrupted benchmark.
     #[arg(long)]
     pub resume: bool,
+    /// Stop each run when the algorithm reports it has converged instead of at
+    /// MaxFEs (not the CEC 2013 protocol): the peak ratio its own stop reaches,
+    /// and the evaluations it spends (the "evaluations" column), as `infimix
+    /// solve` without --full-budget.
+    #[arg(long)]
+    pub algorithm_stop: bool,
 }
 
 /// Published mean peak ratios at epsilon = 1e-4 over the 20 problems (SPEC.md).
@@ -130,6 +136,7 @@ pub struct ProblemScore {
     pub n_global_optima: usize,
     pub peak_ratio: Vec<f64>,
     pub success_rate: Vec<f64>,
+    pub mean_evaluations: f64,
     pub mean_seconds: f64,
 }
 
@@ -172,6 +179,7 @@ pub fn run(args: &Args, reporter: &dyn Reporter) -> Result<()> {
         "problems": problems,
         "runs": args.runs,
         "seed": args.seed,
+        "algorithm_stop": args.algorithm_stop,
     });
     let started = std::time::Instant::now();
     let scores: Vec<RunScore> = pool.install(|| {
@@ -184,7 +192,15 @@ pub fn run(args: &Args, reporter: &dyn Reporter) -> Result<()> {
             },
             &jobs,
             reporter,
-            |&(i, r)| score_run(&instances[i], &params, args.seed + r as u64, r),
+            |&(i, r)| {
+                score_run(
+                    &instances[i],
+                    &params,
+                    args.seed + r as u64,
+                    r,
+                    args.algorithm_stop,
+                )
+            },
         )
     })?;
     let args = &Args {
@@ -211,6 +227,8 @@ pub fn run(args: &Args, reporter: &dyn Reporter) -> Result<()> {
             n_global_optima: n,
             peak_ratio: pr,
             success_rate: sr,
+            mean_evaluations: mine.iter().map(|s| s.evaluations as f64).sum::<f64>()
+                / mine.len() as f64,
             mean_seconds: mine.iter().map(|s| s.seconds).sum::<f64>() / mine.len() as f64,
         });
     }
@@ -308,6 +326,7 @@ fn write_report(args: &Args, table: &[ProblemScore], scores: &[RunScore], wall: 
         header.push(format!("PR {eps:e}"));
         header.push(format!("SR {eps:e}"));
     }
+    header.push("evaluations / run".into());
     header.push("s / run".into());
     let header: Vec<&str> = header.iter().map(String::as_str).collect();
     let rows: Vec<Vec<String>> = table
@@ -318,6 +337,7 @@ fn write_report(args: &Args, table: &[ProblemScore], scores: &[RunScore], wall: 
                 row.push(format!("{:.3}", t.peak_ratio[l]));
                 row.push(format!("{:.3}", t.success_rate[l]));
             }
+            row.push(format!("{:.0}", t.mean_evaluations));
             row.push(format!("{:.2}", t.mean_seconds));
             row
         })
@@ -367,8 +387,15 @@ fn command_line(args: &Args) -> String {
         None => format!("--algo {}", args.algo),
     };
     format!(
-        "infimix bench niching {algo} --problems {} --runs {} --seed {}",
-        args.problems, args.runs, args.seed
+        "infimix bench niching {algo} --problems {} --runs {} --seed {}{}",
+        args.problems,
+        args.runs,
+        args.seed,
+        if args.algorithm_stop {
+            " --algorithm-stop"
+        } else {
+            ""
+        }
     )
 }
 
@@ -377,12 +404,13 @@ fn score_run(
     params: &AlgorithmParams,
     seed: u64,
     run_index: usize,
+    algorithm_stop: bool,
 ) -> Result<RunScore> {
     use infimix::problems::Problem;
     let t = std::time::Instant::now();
     let a = params.build(p.bounds().clone(), seed)?;
     let options = RunOptions {
-        stop_on_algorithm: false,
+        stop_on_algorithm: algorithm_stop,
         keep_trace: false,
         ..RunOptions::budget(p.max_fes())
     };
@@ -404,9 +432,14 @@ fn markdown(args: &Args, table: &[ProblemScore], wall: f64) -> String {
     let _ = writeln!(md, "# CEC 2013 niching benchmark: {}\n", args.algo);
     let _ = writeln!(
         md,
-        "{} runs per problem, each stopped at exactly MaxFEs evaluations; base seed {}; wall time {:.1} s on {} threads.\n\
+        "{} runs per problem, each stopped at {}; base seed {}; wall time {:.1} s on {} threads.\n\
 Command: `{}`.\n",
         args.runs,
+        if args.algorithm_stop {
+            "the algorithm's own stop, at most MaxFEs evaluations"
+        } else {
+            "exactly MaxFEs evaluations"
+        },
         args.seed,
         wall,
         rayon::current_num_threads().min(args.threads.unwrap_or(usize::MAX)),
@@ -416,10 +449,10 @@ Command: `{}`.\n",
     for eps in ACCURACY_LEVELS {
         let _ = write!(md, " PR {eps:e} | SR {eps:e} |");
     }
-    let _ = writeln!(md, " s / run |");
+    let _ = writeln!(md, " evaluations / run | s / run |");
     let _ = writeln!(
         md,
-        "|---|---|{}---|",
+        "|---|---|{}---|---|",
         "---|---|".repeat(ACCURACY_LEVELS.len())
     );
     for t in table {
@@ -427,7 +460,7 @@ Command: `{}`.\n",
         for l in 0..ACCURACY_LEVELS.len() {
             let _ = write!(md, " {:.3} | {:.3} |", t.peak_ratio[l], t.success_rate[l]);
         }
-        let _ = writeln!(md, " {:.2} |", t.mean_seconds);
+        let _ = writeln!(md, " {:.0} | {:.2} |", t.mean_evaluations, t.mean_seconds);
     }
     let k = table.len() as f64;
     let _ = write!(md, "| mean | |");
@@ -436,7 +469,7 @@ Command: `{}`.\n",
         let sr = table.iter().map(|t| t.success_rate[l]).sum::<f64>() / k;
         let _ = write!(md, " {pr:.3} | {sr:.3} |");
     }
-    let _ = writeln!(md, " |\n");
+    let _ = writeln!(md, " | |\n");
     let mean_1e4 = table.iter().map(|t| t.peak_ratio[3]).sum::<f64>() / k;
     let all_levels = table
         .iter()
