@@ -429,9 +429,10 @@ impl AskTell for DpReps {
         out
     }
 
-    /// [`StopReason::Converged`] once `stop_after_empty_explorations` exploration
-    /// batches in a row found no new mode (every basin the exploration sees is
-    /// already solved).
+    /// [`StopReason::Converged`] once `exploration.stop_after_empty`
+    /// exploration batches in a row found no new mode (every basin the
+    /// exploration sees, up to its largest batch size by default, is already
+    /// solved).
     fn stop_reasons(&self) -> Vec<StopReason> {
         if self.params.exploration.stop_after_empty > 0
             && self.empty_explorations >= self.params.exploration.stop_after_empty
@@ -546,6 +547,34 @@ mod tests {
         assert_eq!(sorted.len(), xs.len(), "{xs:?}");
         let sd = (xs.iter().map(|x| (x - 0.1).powi(2)).sum::<f64>() / 50.0).sqrt();
         assert!(sd > 0.01 && sd < 0.04, "{sd}");
+    }
+
+    /// With the defaults, a run on one quadratic top stops only after an
+    /// exploration of the largest size (2^doublings times the first) found
+    /// nothing: smaller ones miss the small basins (issue 23).
+    #[test]
+    fn the_default_stop_comes_after_an_exploration_of_the_largest_size() {
+        let bounds = Bounds::new(vec![-1.0], vec![1.0]).unwrap();
+        let params = DpRepsParams::default();
+        let largest = params.explore_size(1) << params.exploration.doublings;
+        let mut a = DpReps::new(params.validate(1).unwrap(), bounds, 0).unwrap();
+        let mut sizes = Vec::new();
+        while a.stop_reasons().is_empty() && a.evaluations() < 100_000 {
+            let xs = a.ask().unwrap();
+            let batch = a.pending.as_ref().unwrap();
+            sizes.extend(
+                batch
+                    .groups
+                    .iter()
+                    .filter(|(g, _, _)| *g == Group::Explore)
+                    .map(|&(_, _, len)| len),
+            );
+            let r: Vec<f64> = xs.iter().map(|x| -(x[0] - 0.3).powi(2)).collect();
+            a.tell(&r).unwrap();
+        }
+        assert_eq!(a.stop_reasons(), vec![StopReason::Converged], "{sizes:?}");
+        assert_eq!(sizes.last(), Some(&largest), "{sizes:?}");
+        assert_eq!(a.solutions().len(), 1);
     }
 
     #[test]

@@ -124,8 +124,22 @@ pub struct ExplorationParams {
     pub doublings: usize,
     /// Report [`crate::search::ask_tell::StopReason::Converged`] after this many
     /// exploration batches in a row that found no new mode; 0 never stops.
-    /// Default 3. (A driver may ignore it and spend its whole budget, as the CEC
-    /// 2013 protocol does.)
+    /// Default 6, `doublings + 1`: the run stops only when a batch of the
+    /// largest size, 2^doublings times the first, has found nothing after every
+    /// smaller one did, since a basin too small for one batch size is often hit
+    /// by a batch twice the size. At 3 (the default until issue 23) the run
+    /// stopped before its largest batch and often short of the optima: on CEC
+    /// 2013 problem 9 (216 optima) after 51 000 evaluations with 50 of them
+    /// (seed 0), over 10 seeds at peak ratio 0.831 against 0.997 with the whole
+    /// budget, and on problem 11 at 0.817 against 1.000. At 6 every problem 1 to
+    /// 13 reaches its whole-budget peak ratio in 10 seeds, and problems 2, 4, 7,
+    /// 9 and 10 still stop early (docs/cec2013.md; in 10 to 20 dimensions it is
+    /// not yet safe: P19 0.458 against 0.500 in 3 seeds). (Waiting after the
+    /// last new solution as long as it took to find it, a doubling rule, left
+    /// P11 at 0.817 on top of 3, and on top of 6 changed no peak ratio and cost
+    /// evaluations.) A
+    /// driver may ignore the stop and spend its whole budget, as the CEC 2013
+    /// protocol does.
     pub stop_after_empty: usize,
     /// The fraction of each exploration batch drawn around the good archived
     /// solutions instead of uniformly, once at least 2 d of them are archived (a
@@ -228,7 +242,7 @@ impl Default for ExplorationParams {
             hill_valley_references: 3,
             hill_valley_probes: 3,
             doublings: 5,
-            stop_after_empty: 3,
+            stop_after_empty: 6,
             neighbour_fraction: 0.5,
             difference_fraction: 0.5,
             difference_jitter: 0.05,
@@ -248,7 +262,7 @@ impl Default for RetirementParams {
 
 impl DpRepsParams {
     /// The preset `dp-reps-hd`, for 10 to 50 parameters: up to 8 empty
-    /// explorations in a row before the run stops (instead of 3), each at most
+    /// explorations in a row before the run stops (instead of 6), each at most
     /// twice the base size (instead of 32 times), so that a run goes on
     /// exploring where each exploration is expensive and basins are many
     /// (docs/robot-skills.md: with it, all four ways past two obstacles in 20
