@@ -55,7 +55,7 @@
 //! `tests/gibbs_enumeration.rs` checks the joint chain over partitions and grid
 //! points against the exact posterior).
 
-use super::prior::{NiwPrior, check_data};
+use super::prior::{NiwPrior, mean_and_variance};
 use super::stats::WeightedStats;
 use crate::dpmm::categorical::sample_log_categorical;
 use crate::error::{Error, Result};
@@ -355,38 +355,6 @@ impl NiwHyperprior {
         let w = st.weight();
         kappa_0 * w / (kappa_0 + w)
     }
-}
-
-/// The weighted mean and per-coordinate variance of the data (a coordinate of
-/// zero variance gets 1e-12 (1 + mean^2) so that priors built on it stay proper).
-pub(super) fn mean_and_variance(
-    data: &[f64],
-    d: usize,
-    weights: Option<&[f64]>,
-) -> Result<(Vec<f64>, Vec<f64>)> {
-    let n = check_data(data, d, weights)?;
-    let mut stats = WeightedStats::new(d);
-    for i in 0..n {
-        let w = weights.map_or(1.0, |w| w[i]);
-        stats.observe(&data[i * d..(i + 1) * d], w);
-    }
-    if !(stats.weight() > 0.0) {
-        return Err(Error::input(
-            "the sample weights sum to zero; give at least one positive weight",
-        ));
-    }
-    let mean = stats.mean().to_vec();
-    let var = (0..d)
-        .map(|j| {
-            let var = stats.scatter()[j * d + j] / stats.weight();
-            if var > 0.0 {
-                var
-            } else {
-                1e-12 * (1.0 + mean[j] * mean[j])
-            }
-        })
-        .collect();
-    Ok((mean, var))
 }
 
 /// The index of the grid value nearest `v` on a log scale.

@@ -131,7 +131,7 @@ impl NiwPrior {
     ///   quarter of the data's in each coordinate. A coordinate of zero variance gets
     ///   the variance 1e-12 (1 + mean^2) so that the prior stays proper.
     pub fn from_data(data: &[f64], d: usize, weights: Option<&[f64]>) -> Result<Self> {
-        let (mean, var) = super::hyper::mean_and_variance(data, d, weights)?;
+        let (mean, var) = mean_and_variance(data, d, weights)?;
         let mut psi = vec![0.0; d * d];
         for j in 0..d {
             psi[j * d + j] = var[j] / 16.0;
@@ -253,6 +253,38 @@ impl NiwPrior {
             - (nu_n / 2.0) * log_det_psi_n
             + (d / 2.0) * (self.kappa_0 / kappa_n).ln()
     }
+}
+
+/// The weighted mean and per-coordinate variance of the data (a coordinate of
+/// zero variance gets 1e-12 (1 + mean^2) so that priors built on it stay proper).
+pub(super) fn mean_and_variance(
+    data: &[f64],
+    d: usize,
+    weights: Option<&[f64]>,
+) -> Result<(Vec<f64>, Vec<f64>)> {
+    let n = check_data(data, d, weights)?;
+    let mut stats = WeightedStats::new(d);
+    for i in 0..n {
+        let w = weights.map_or(1.0, |w| w[i]);
+        stats.observe(&data[i * d..(i + 1) * d], w);
+    }
+    if !(stats.weight() > 0.0) {
+        return Err(Error::input(
+            "the sample weights sum to zero; give at least one positive weight",
+        ));
+    }
+    let mean = stats.mean().to_vec();
+    let var = (0..d)
+        .map(|j| {
+            let var = stats.scatter()[j * d + j] / stats.weight();
+            if var > 0.0 {
+                var
+            } else {
+                1e-12 * (1.0 + mean[j] * mean[j])
+            }
+        })
+        .collect();
+    Ok((mean, var))
 }
 
 /// Validates a flat data buffer of n points of dimension d (and optional weights);
