@@ -637,3 +637,57 @@ fn uncollapsed_sampler_without_split_merge() {
     assert_eq!(m["settings"]["gibbs"]["variant"], "uncollapsed");
     assert_eq!(m["settings"]["gibbs"]["split_merge"]["enabled"], false);
 }
+
+/// Weights that sum to 1 (relative weights) get a warning that says what to
+/// pass, and `--relative-weights` rescales them: the three clusters come back.
+#[test]
+fn relative_weights_warn_and_the_flag_rescales_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = write_points(dir.path(), "data.csv", false);
+    let weights = dir.path().join("w.txt");
+    fs::write(&weights, format!("{}\n", 1.0 / 30.0).repeat(30)).unwrap();
+    let labels = dir.path().join("labels.csv");
+    let run = |extra: &[&str]| {
+        infimix()
+            .args(["cluster", "--sweeps", "20", "--input"])
+            .arg(&input)
+            .arg("--weights")
+            .arg(&weights)
+            .arg("--labels")
+            .arg(&labels)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let out = run(&[]);
+    assert!(out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("warning: the weights sum to 1.0000 for 30 weighted points")
+            && err.contains("--relative-weights"),
+        "{err}"
+    );
+    let out = run(&["--relative-weights"]);
+    assert!(out.status.success());
+    assert!(
+        out.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let l = read_labels(&labels);
+    for i in 3..30 {
+        assert_eq!(l[i], l[i % 3]);
+    }
+    assert_ne!(l[0], l[1]);
+    assert_ne!(l[1], l[2]);
+    assert_ne!(l[0], l[2]);
+    // --relative-weights without --weights is an error from the argument parser.
+    let out = infimix()
+        .args(["cluster", "--relative-weights", "--input"])
+        .arg(&input)
+        .arg("--labels")
+        .arg(&labels)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+}
