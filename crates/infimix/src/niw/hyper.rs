@@ -238,7 +238,11 @@ impl NiwHyperprior {
             g: k / self.c_grid.len(),
             ..h
         };
-        let kappa = argmax(&self.kappa_scores(h, clusters)?)?;
+        let kappa = if self.kappa_grid.len() == 1 {
+            0
+        } else {
+            argmax(&self.kappa_scores(h, clusters)?)?
+        };
         Ok(HyperPoint { kappa, ..h })
     }
 
@@ -261,6 +265,12 @@ impl NiwHyperprior {
         clusters: &[WeightedStats],
         rng: &mut R,
     ) -> Result<usize> {
+        if self.kappa_grid.len() == 1 {
+            // One value (the default): nothing to compute, but the same one
+            // uniform draw as a longer grid takes, so that the random stream does
+            // not depend on the grid's length.
+            return checked_draw(&mut [0.0], rng);
+        }
         let mut logp = self.kappa_scores(h, clusters)?;
         checked_draw(&mut logp, rng)
     }
