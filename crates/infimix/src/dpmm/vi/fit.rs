@@ -40,16 +40,7 @@ pub struct ViFit {
 /// iterations and merge rounds as the [module docs](crate::dpmm::vi) say (stop
 /// when the ELBO's relative change is at most `params.tol` and no merge is
 /// accepted, or after `params.max_iter` iterations), and returns the fitted
-/// mixture of the final state.
-///
-/// With a learned prior ([`crate::niw::NiwHyperprior`]) two fits run from the
-/// same start and the one of higher final ELBO is returned: one updates the
-/// hyperparameters from the first iteration, the other only once the starting
-/// prior has converged. Each schedule has a data set where it stalls in a local
-/// optimum: from the start's many small pieces the first can keep a small
-/// cluster scale (one Gaussian cut into 17 pieces), and from the starting prior's
-/// few broad clusters the second can keep them (wine: ARI 0.48 where the first
-/// reaches 0.82).
+/// mixture of the final state ([`ViState::fit`]).
 pub fn fit_vi<R: Rng + ?Sized>(
     prior: impl Into<BaseMeasure>,
     data: &[f64],
@@ -57,14 +48,7 @@ pub fn fit_vi<R: Rng + ?Sized>(
     params: &ViParams,
     rng: &mut R,
 ) -> Result<ViFit> {
-    let st = ViState::new(prior, data, weights, params, rng)?;
-    let mut eager = st.clone();
-    if !eager.activate_hyperparameters() {
-        return st.fit();
-    }
-    let (a, b) = (eager.fit()?, st.fit()?);
-    let last = |f: &ViFit| f.elbo.last().copied().unwrap_or(f64::NEG_INFINITY);
-    Ok(if last(&a) >= last(&b) { a } else { b })
+    ViState::new(prior, data, weights, params, rng)?.fit()
 }
 
 impl ViState {
@@ -72,7 +56,29 @@ impl ViState {
     /// until the stopping rule (or `max_iter` iterations in all), then the fitted
     /// mixture of the final state. Separate so that a caller can time the
     /// initialisation apart from the iterations.
-    pub fn fit(mut self) -> Result<ViFit> {
+    ///
+    /// With a learned prior ([`crate::niw::NiwHyperprior`]) two fits run from
+    /// this state and the one of higher final ELBO is returned: one updates the
+    /// hyperparameters from the first iteration, the other only once the
+    /// starting prior has converged. Each schedule has a data set where it stalls
+    /// in a local optimum: from the start's many small pieces the first can keep
+    /// a small cluster scale (one Gaussian cut into 17 pieces), and from the
+    /// starting prior's few broad clusters the second can keep them (wine: ARI
+    /// 0.48 where the first reaches 0.82).
+    pub fn fit(self) -> Result<ViFit> {
+        let mut eager = self.clone();
+        if !eager.activate_hyperparameters() {
+            return self.fit_schedule();
+        }
+        let (a, b) = (eager.fit_schedule()?, self.fit_schedule()?);
+        let last = |f: &ViFit| f.elbo.last().copied().unwrap_or(f64::NEG_INFINITY);
+        Ok(if last(&a) >= last(&b) { a } else { b })
+    }
+
+    /// One fit of [`Self::fit`]: iterations and merge rounds until the stopping
+    /// rule; the hyperparameter updates of a learned prior start when the state
+    /// first converges, unless they are active already.
+    fn fit_schedule(mut self) -> Result<ViFit> {
         let params = self.params().clone();
         let st = &mut self;
         let mut trace = Vec::with_capacity(params.max_iter);
