@@ -147,6 +147,7 @@ pub(crate) fn points<const D: usize>(p: &[[f64; D]]) -> Vec<Vec<f64>> {
 pub mod arm;
 pub mod camel;
 pub mod cec2013;
+pub mod funnels;
 pub mod himmelblau;
 pub mod movement_primitive;
 pub mod registry;

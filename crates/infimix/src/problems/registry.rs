@@ -8,12 +8,16 @@
 //! - `arm-reach`, `arm-reach:N`: a planar arm of 2 (or N) unit links reaching for a
 //!   target, two elbow solutions for N = 2, a continuum for N >= 3;
 //! - `via-obstacle`, `via-obstacle:2`: a point mass moving past one (two)
-//!   obstacles along a movement primitive, 10 (20) parameters, 2 (4) classes.
+//!   obstacles along a movement primitive, 10 (20) parameters, 2 (4) classes;
+//! - `funnels:D`, `funnels:D:K`, `funnels:D:K:SEED`: K (default 4) equal optima
+//!   at the bottoms of quadratic funnels of different shapes and sizes in D
+//!   dimensions (seed default 0).
 
 use super::Problem;
 use super::arm::ArmReach;
 use super::camel::SixHumpCamel;
 use super::cec2013::Cec2013;
+use super::funnels::Funnels;
 use super::himmelblau::{Himmelblau, HimmelblauVariant};
 use super::via_obstacle::ViaObstacle;
 use crate::error::{Error, Result};
@@ -21,7 +25,8 @@ use std::path::Path;
 
 /// The names and forms [`by_name`] accepts, for help texts.
 pub const PROBLEM_NAMES: &str = "himmelblau, himmelblau-variant:SEED, camel, cec2013:P (P = 1..20), \
-arm-reach, arm-reach:N (N = 1..50 links), via-obstacle, via-obstacle:2";
+arm-reach, arm-reach:N (N = 1..50 links), via-obstacle, via-obstacle:2, \
+funnels:D[:K[:SEED]] (D = 1..100 dimensions, K = 1..32 optima, default 4)";
 
 /// The problem called `name`; `cec_data` is the CEC 2013 data directory (or
 /// `None` to use `INFIMIX_CEC2013_DATA`).
@@ -59,6 +64,26 @@ pub fn by_name(name: &str, cec_data: Option<&Path>) -> Result<Box<dyn Problem>> 
             })?;
         return Ok(Box::new(ArmReach::new(n)?));
     }
+    if let Some(args) = name.strip_prefix("funnels:") {
+        let parts: Vec<&str> = args.split(':').collect();
+        let bad = || {
+            Error::input(format!(
+                "'{name}': write funnels:D, funnels:D:K or funnels:D:K:SEED with non-negative \
+                 integers (D = 1..100 dimensions, K = 1..32 funnels)"
+            ))
+        };
+        if parts.len() > 3 {
+            return Err(bad());
+        }
+        let num = |i: usize, default: u64| -> Result<u64> {
+            parts
+                .get(i)
+                .map_or(Ok(default), |s| s.parse::<u64>().map_err(|_| bad()))
+        };
+        let d = usize::try_from(num(0, 0)?).map_err(|_| bad())?;
+        let k = usize::try_from(num(1, 4)?).map_err(|_| bad())?;
+        return Ok(Box::new(Funnels::new(d, k, num(2, 0)?)?));
+    }
     match name {
         "arm-reach" => Ok(Box::new(ArmReach::new(2)?)),
         "via-obstacle" | "via-obstacle:1" => Ok(Box::new(ViaObstacle::one_obstacle())),
@@ -71,12 +96,20 @@ pub fn by_name(name: &str, cec_data: Option<&Path>) -> Result<Box<dyn Problem>> 
 
 /// The default evaluation budget for `name`: the CEC 2013 MaxFEs for `cec2013:P`
 /// (50 000 for Himmelblau and the camel back, as in CEC 2013); 200 000 for
-/// `via-obstacle` and 400 000 for `via-obstacle:2`.
+/// `via-obstacle`, 400 000 for `via-obstacle:2` and `max(50 000, 10 000 D)`
+/// for `funnels:D...`.
 pub fn default_budget(name: &str) -> usize {
     match name {
         "via-obstacle" | "via-obstacle:1" => return 200_000,
         "via-obstacle:2" => return 400_000,
         _ => {}
+    }
+    if let Some(d) = name
+        .strip_prefix("funnels:")
+        .and_then(|a| a.split(':').next())
+        .and_then(|d| d.parse::<usize>().ok())
+    {
+        return d.saturating_mul(10_000).max(50_000);
     }
     name.strip_prefix("cec2013:")
         .and_then(|p| p.parse::<usize>().ok())
@@ -109,6 +142,19 @@ mod tests {
         assert!(by_name("arm-reach:x", None).is_err());
         assert!(by_name("via-obstacle:3", None).is_err());
         assert_eq!(default_budget("via-obstacle:2"), 400_000);
+        assert_eq!(default_budget("funnels:20:4:3"), 200_000);
+        assert_eq!(default_budget("funnels:2"), 50_000);
+        assert_eq!(by_name("funnels:5", None).unwrap().name(), "funnels:5:4:0");
+        assert_eq!(by_name("funnels:7:3:9", None).unwrap().dim(), 7);
+        for bad in [
+            "funnels:",
+            "funnels:x",
+            "funnels:5:0",
+            "funnels:5:4:1:2",
+            "funnels:0",
+        ] {
+            assert!(by_name(bad, None).is_err(), "{bad}");
+        }
         assert!(PROBLEM_NAMES.contains("arm-reach:N") && PROBLEM_NAMES.contains("via-obstacle:2"));
     }
 }
