@@ -223,8 +223,8 @@ fn extra(d: &infimix::search::ask_tell::IterationDiagnostics, key: &str) -> f64 
 
 /// On a concave reward every hill-valley test finds no valley, so every
 /// candidate of a late exploration is rejected by its first (nearest) test: the
-/// probe batch holds three probes per candidate, and the next batch is a new
-/// exploration. (Testing a candidate against all its references at once cost
+/// probe batch holds three probes per candidate, and the next batch is the
+/// probation of the most promising of them. (Testing a candidate against all its references at once cost
 /// three probes per reference and better anchor.)
 #[test]
 fn hill_valley_tests_stop_at_the_first_reference_in_the_same_basin() {
@@ -238,16 +238,20 @@ fn hill_valley_tests_stop_at_the_first_reference_in_the_same_basin() {
         ..DpRepsParams::default()
     };
     let explore = params.explore_size(2);
+    let population = params.population(2);
     let mut a = params.build(bounds, 5).unwrap();
+    let mut explorations = Vec::new();
     let mut probe_batches = 0;
     let mut after_probes = false;
     while a.evaluations() < 30_000 {
         let live = a.components().len();
         let xs = a.ask().unwrap();
         if after_probes {
-            // The round ended: an exploration batch (doubled), no sub-policy.
-            assert!(xs.len() >= 2 * explore, "{}", xs.len());
-            assert!(a.components().is_empty());
+            // The round ended with every candidate rejected by the one found
+            // solution: the most promising of them climbs on probation, one
+            // sub-policy and no exploration.
+            assert_eq!(a.components().len(), 1);
+            assert_eq!(xs.len(), population);
         }
         let r: Vec<f64> = xs.iter().map(reward).collect();
         let d = a.tell(&r).unwrap();
@@ -256,11 +260,26 @@ fn hill_valley_tests_stop_at_the_first_reference_in_the_same_basin() {
         if rejected > 0.0 && live == 0 {
             assert_eq!(xs.len() as f64, 3.0 * rejected, "iteration {}", d.iteration);
             assert_eq!(extra(&d, "spawned"), 0.0);
+            assert_eq!(extra(&d, "probation"), 1.0);
             probe_batches += 1;
             after_probes = true;
         }
+        if extra(&d, "explored") > 0.0 {
+            explorations.push(xs.len());
+        }
     }
     assert!(probe_batches >= 3, "{probe_batches}");
+    // Each probation on the one top ended as a duplicate (dropped at its
+    // repeated test, not archived), so every round was empty and each
+    // exploration doubled the last, up to 2^5 times the first.
+    for w in explorations.windows(2) {
+        assert!(w[1] >= w[0], "{explorations:?}");
+    }
+    assert_eq!(
+        explorations.last(),
+        Some(&(explore << 5)),
+        "{explorations:?}"
+    );
     let sols = a.solutions();
     assert_eq!(sols.len(), 1, "{sols:?}");
 }
@@ -334,4 +353,55 @@ fn difference_proposals_complete_a_lattice_of_optima() {
         with.iter().sum::<usize>() >= without.iter().sum::<usize>() + 20,
         "{with:?} against {without:?}"
     );
+}
+
+/// In 10 dimensions the hill-valley test of a uniform sample against a found
+/// optimum is weak (the reward rises along the whole segment, whichever basin
+/// the sample is in): without probation this run found 3 of its 4 funnels and
+/// stopped after 87 873 evaluations. With it, the rejected candidate least
+/// explained by its reference's slope climbs, is tested again halfway, and the
+/// fourth funnel is found. A save and load in the middle of a probation
+/// continues to the same run.
+#[test]
+fn probation_finds_every_funnel_in_ten_dimensions() {
+    use infimix::problems::funnels::Funnels;
+    use infimix::search::algorithms::dp_reps::DpRepsSaved;
+    let p = Funnels::new(10, 4, 2).unwrap();
+    let mut a = DpRepsParams::default()
+        .build(p.bounds().clone(), 2)
+        .unwrap();
+    let mut probations = 0.0;
+    let mut checked_save = false;
+    while a.evaluations() < 100_000 && a.stop_reasons().is_empty() {
+        let xs = a.ask().unwrap();
+        let r: Vec<f64> = xs.iter().map(|x| p.evaluate(x)).collect();
+        let diag = a.tell(&r).unwrap();
+        probations += extra(&diag, "probation");
+        if probations > 0.0 && !checked_save {
+            checked_save = true;
+            let json = serde_json::to_string(&DpRepsSaved::from(&a)).unwrap();
+            let mut b = serde_json::from_str::<DpRepsSaved>(&json)
+                .unwrap()
+                .restore()
+                .unwrap();
+            let mut a2 = a.clone();
+            for _ in 0..5 {
+                let xs = a2.ask().unwrap();
+                assert_eq!(xs, b.ask().unwrap());
+                let r: Vec<f64> = xs.iter().map(|x| p.evaluate(x)).collect();
+                a2.tell(&r).unwrap();
+                b.tell(&r).unwrap();
+            }
+            assert_eq!(a2.solutions(), b.solutions());
+        }
+    }
+    assert!(probations > 0.0);
+    assert!(checked_save);
+    let found: std::collections::BTreeSet<usize> = a
+        .solutions()
+        .iter()
+        .filter(|s| s.reward > -1e-4)
+        .filter_map(|s| p.basin(&s.x))
+        .collect();
+    assert_eq!(found.len(), 4, "{:?}", a.solutions());
 }

@@ -4,7 +4,7 @@
 //! basin (step 1 and the exploration half of step 3 of the iteration).
 
 use super::DpReps;
-use super::subpolicy::{SubPolicy, mahalanobis2};
+use super::subpolicy::{SubPolicy, Suspect, mahalanobis2};
 use crate::error::Result;
 use crate::linalg::{Cholesky, euclidean as dist};
 use crate::search::gaussian::GaussianSearch;
@@ -35,11 +35,46 @@ pub(super) struct Centre {
 #[derive(Debug, Clone, PartialEq)]
 pub(super) struct Candidate {
     pub(super) comp: SubPolicy,
-    /// Per reference (nearest first): its reward and the probe points on the
-    /// segment from the candidate's best sample to it.
-    pub(super) tests: Vec<(f64, Vec<Vec<f64>>)>,
+    /// Its tests, nearest reference first.
+    pub(super) tests: Vec<HillValleyTest>,
     /// The tests passed so far; `tests[passed]` is evaluated next.
     pub(super) passed: usize,
+}
+
+/// One hill-valley test of a candidate against a reference.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct HillValleyTest {
+    /// The reference's reward.
+    pub(super) reward: f64,
+    /// The reference when it is a found solution (archived, or a live
+    /// sub-policy's best sample); `None` for a better anchor of the
+    /// candidate's own cluster.
+    pub(super) solution: Option<Vec<f64>>,
+    /// The probe points on the segment from the candidate's anchor to it.
+    pub(super) probes: Vec<Vec<f64>>,
+}
+
+/// `|x - y|^2 / (R(y) - R(x))` of a sub-policy on probation: its anchor `x`
+/// and reference `y` (infinite when the anchor is the better).
+fn probation_score(c: &SubPolicy) -> f64 {
+    match &c.suspect {
+        Some(p) if p.reference_reward > c.best_reward => {
+            p.start * p.start / (p.reference_reward - c.best_reward)
+        }
+        Some(_) => f64::INFINITY,
+        None => f64::NEG_INFINITY,
+    }
+}
+
+/// `n` probes evenly spaced inside the segment from `a` to `b`, at
+/// `t = k / (n + 1)` (Maree et al. 2018).
+pub(super) fn segment_probes(a: &[f64], b: &[f64], n: usize) -> Vec<Vec<f64>> {
+    (1..=n)
+        .map(|k| {
+            let t = k as f64 / (n + 1) as f64;
+            a.iter().zip(b).map(|(u, v)| u + t * (v - u)).collect()
+        })
+        .collect()
 }
 
 impl DpReps {
@@ -121,14 +156,6 @@ impl DpReps {
             .chain(live.iter().map(|c| (c.best_x.as_slice(), c.best_reward)))
             .collect();
         let n_probes = self.params.exploration.hill_valley_probes;
-        let probes = |a: &[f64], b: &[f64]| -> Vec<Vec<f64>> {
-            (1..=n_probes)
-                .map(|k| {
-                    let t = k as f64 / (n_probes + 1) as f64;
-                    a.iter().zip(b).map(|(u, v)| u + t * (v - u)).collect()
-                })
-                .collect()
-        };
         let mut out = Vec::new();
         for m in &clusters {
             let mut base = self.child(points, rewards, &sol.weights, m, None)?;
@@ -145,10 +172,10 @@ impl DpReps {
                     .map(|(k, (y, _))| (dist(y, x), k))
                     .collect();
                 near.sort_by(|p, q| p.0.total_cmp(&q.0));
-                let mut tests: Vec<(f64, f64, &[f64])> = near
+                let mut tests: Vec<(f64, f64, &[f64], bool)> = near
                     .iter()
                     .take(self.params.exploration.hill_valley_references)
-                    .map(|&(r, k)| (r, refs[k].1, refs[k].0))
+                    .map(|&(r, k)| (r, refs[k].1, refs[k].0, true))
                     .collect();
                 // Every better anchor of the cluster is a reference too, so that
                 // one exploration proposes one candidate per basin it sampled
@@ -156,12 +183,16 @@ impl DpReps {
                 tests.extend(
                     anchors[..a]
                         .iter()
-                        .map(|&j| (dist(x, &points[j]), rewards[j], points[j].as_slice())),
+                        .map(|&j| (dist(x, &points[j]), rewards[j], points[j].as_slice(), false)),
                 );
                 tests.sort_by(|p, q| p.0.total_cmp(&q.0));
                 let tests = tests
                     .into_iter()
-                    .map(|(_, r, y)| (r, probes(x, y)))
+                    .map(|(_, reward, y, found)| HillValleyTest {
+                        reward,
+                        solution: found.then(|| y.to_vec()),
+                        probes: segment_probes(x, y, n_probes),
+                    })
                     .collect();
                 let comp = if anchors.len() == 1 {
                     base.clone()
@@ -231,13 +262,46 @@ impl DpReps {
         Ok(comp)
     }
 
+    /// Keeps `cand`, just rejected by a found solution, as the round's
+    /// candidate for probation (see [`super::subpolicy::Suspect`]) if its
+    /// reference's slope explains it less than the one kept: the larger
+    /// `|x - y|^2 / (R(y) - R(x))`. On a quadratic top at `y` that ratio is the
+    /// same for every point of the slope (the inverse curvature), so a
+    /// candidate whose reward is too high for its distance from `y` lies near
+    /// another top. (The best-rewarded rejected candidate instead lies, most
+    /// often, in the widest basin already found: on 20-D funnels, 6 of 6
+    /// probations so chosen were duplicates. Putting every rejected anchor of
+    /// a round on probation in turn spent 4 000 evaluations on each, and the
+    /// anchors of one cluster mostly share a basin.)
+    pub(super) fn keep_rejected(&mut self, cand: Candidate) {
+        let test = &cand.tests[cand.passed];
+        let Some(reference) = &test.solution else {
+            return;
+        };
+        let mut comp = cand.comp;
+        comp.suspect = Some(Suspect {
+            reference: reference.clone(),
+            reference_reward: test.reward,
+            start: dist(&comp.best_x, reference),
+            retest: None,
+            cleared: false,
+        });
+        if self
+            .rejected
+            .as_ref()
+            .is_none_or(|r| probation_score(r) < probation_score(&comp))
+        {
+            self.rejected = Some(Box::new(comp));
+        }
+    }
+
     /// The hill-valley test (Maree et al. 2018, "Real-valued evolutionary
     /// multi-modal optimization driven by hill-valley clustering") of the
     /// candidate's next reference: the candidate lies in that reference's basin
     /// when no probe on the segment between them is worse than both ends.
     /// Returns whether a valley separates them.
     pub(super) fn passes_hill_valley(cand: &Candidate, probe_rewards: &[f64]) -> bool {
-        let ref_reward = cand.tests[cand.passed].0;
+        let ref_reward = cand.tests[cand.passed].reward;
         let floor = cand.comp.best_reward.min(ref_reward);
         probe_rewards.iter().any(|v| *v < floor)
     }

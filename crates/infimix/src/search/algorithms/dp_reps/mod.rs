@@ -76,6 +76,8 @@ enum Group {
     SubPolicy(usize),
     /// The hill-valley probes of candidate k.
     Probe(usize),
+    /// The repeated hill-valley probes of sub-policy k, on probation.
+    Retest(usize),
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -95,6 +97,7 @@ struct Events {
     stalled: usize,
     local: usize,
     rejected: usize,
+    probation: usize,
 }
 
 /// Infinite-mixture REPS (name `"dp-reps"`); see the module documentation.
@@ -117,6 +120,10 @@ pub struct DpReps {
     /// Sub-policies spawned so far by the exploration whose candidates are
     /// being tested.
     round_spawned: usize,
+    /// The most promising candidate of that exploration rejected by a found
+    /// solution, on probation should the round spawn nothing
+    /// ([`subpolicy::Suspect`]).
+    rejected: Option<Box<SubPolicy>>,
 }
 
 impl DpReps {
@@ -141,6 +148,7 @@ impl DpReps {
             explorations: 0,
             empty_explorations: 0,
             round_spawned: 0,
+            rejected: None,
         })
     }
 
@@ -191,18 +199,52 @@ impl DpReps {
             .groups
             .iter()
             .any(|(g, _, _)| matches!(g, Group::Probe(_)));
+        // Per sub-policy on probation whose test was repeated: whether a valley
+        // separates it from its reference (the `Retest` parts come before the
+        // `SubPolicy` parts).
+        let mut verdicts: Vec<Option<bool>> = vec![None; self.sub_policies.len()];
+        // A sub-policy on probation retired as a new good solution.
+        let mut confirmed = false;
         for &(g, start, len) in &batch.groups {
             let pts = &batch.points[start..start + len];
             let rw = &rewards[start..start + len];
             match g {
+                Group::Retest(k) => {
+                    if let Some((floor, _)) = self.sub_policies[k]
+                        .suspect
+                        .as_ref()
+                        .and_then(|s| s.retest.as_ref())
+                    {
+                        verdicts[k] = Some(rw.iter().any(|v| v < floor));
+                    }
+                }
                 Group::SubPolicy(k) => {
                     let c = &self.sub_policies[k];
-                    next.extend(self.update_component(c, pts, rw, &mut rng, &mut ev)?);
+                    let suspect = match verdicts[k] {
+                        // In its reference's basin after all: dropped.
+                        Some(false) => {
+                            ev.merged += 1;
+                            continue;
+                        }
+                        // A basin of its own: no more tests.
+                        Some(true) => c.suspect.clone().map(|mut s| {
+                            s.cleared = true;
+                            s.retest = None;
+                            s
+                        }),
+                        None => c.suspect.clone(),
+                    };
+                    let mut children = self.update_component(c, pts, rw, &mut rng, &mut ev)?;
+                    for child in &mut children {
+                        child.suspect = suspect.clone();
+                    }
+                    next.extend(children);
                 }
                 Group::Probe(k) => {
                     let mut cand = self.candidates[k].clone();
                     if !Self::passes_hill_valley(&cand, rw) {
                         ev.rejected += 1;
+                        self.keep_rejected(cand);
                     } else if cand.passed + 1 == cand.tests.len() {
                         ev.spawned += 1;
                         next.push(cand.comp);
@@ -213,6 +255,7 @@ impl DpReps {
                 }
                 Group::Explore => {
                     self.round_spawned = 0;
+                    self.rejected = None;
                     for cand in self.explore(pts, rw, &next, &mut rng)? {
                         if cand.tests.is_empty() {
                             ev.spawned += 1;
@@ -227,7 +270,15 @@ impl DpReps {
         // An exploration round ends when none of its candidates is left to test.
         let explored = batch.groups.iter().any(|(g, _, _)| *g == Group::Explore);
         if (explored || tested) && candidates.is_empty() {
-            round_done = Some(self.round_spawned + ev.spawned);
+            let spawned = self.round_spawned + ev.spawned;
+            if spawned == 0
+                && let Some(c) = self.rejected.take()
+            {
+                ev.probation += 1;
+                next.push(*c);
+            }
+            self.rejected = None;
+            round_done = Some(spawned);
         }
         // Merge sub-policies that are the same mode.
         next.sort_by(|a, b| {
@@ -260,7 +311,7 @@ impl DpReps {
             .map(|s| s.reward)
             .chain(kept.iter().map(|c| c.best_reward))
             .fold(f64::NEG_INFINITY, f64::max);
-        for c in kept {
+        for mut c in kept {
             // A sub-policy whose mean is within one standard deviation of a good
             // archived solution is converging onto that solution again (the
             // one-way form of the merge rule above): it is dropped. Archived
@@ -293,8 +344,30 @@ impl DpReps {
                 } else if !converged {
                     ev.stalled += 1;
                 }
+                let before = archive.len();
+                let good = c.best_reward >= best_found - self.params.report_tolerance;
                 Self::archive_insert(&mut archive, c.best_x, c.best_reward, radius);
+                // A sub-policy on probation that ends as a new good solution
+                // was in a basin of its own worth reporting: a new mode for the
+                // stop rule. (Counting a new local optimum too kept every run on
+                // via-obstacle going, each empty round finding one: 26 000 ->
+                // 135 000 evaluations.)
+                confirmed |= c.suspect.is_some() && good && archive.len() > before;
             } else {
+                if let Some(s) = &mut c.suspect
+                    && s.retest.is_none()
+                    && !s.cleared
+                    && dist(&c.best_x, &s.reference) <= 0.5 * s.start
+                {
+                    s.retest = Some((
+                        c.best_reward.min(s.reference_reward),
+                        explore::segment_probes(
+                            &c.best_x,
+                            &s.reference,
+                            self.params.exploration.hill_valley_probes,
+                        ),
+                    ));
+                }
                 live.push(c);
             }
         }
@@ -314,6 +387,9 @@ impl DpReps {
             Some(_) => self.empty_explorations = 0,
             None => {}
         }
+        if confirmed {
+            self.empty_explorations = 0;
+        }
         Ok(IterationDiagnostics {
             iteration: self.iteration,
             evaluations: self.evaluations,
@@ -330,6 +406,7 @@ impl DpReps {
                 ("merged".into(), ev.merged as f64),
                 ("retired".into(), ev.retired as f64),
                 ("rejected".into(), ev.rejected as f64),
+                ("probation".into(), ev.probation as f64),
                 ("stalled".into(), ev.stalled as f64),
                 ("local".into(), ev.local as f64),
                 ("explored".into(), if explored { 1.0 } else { 0.0 }),
@@ -357,8 +434,15 @@ impl AskTell for DpReps {
         let mut groups = Vec::new();
         for (k, c) in self.candidates.iter().enumerate() {
             let start = points.len();
-            points.extend(c.tests[c.passed].1.iter().cloned());
+            points.extend(c.tests[c.passed].probes.iter().cloned());
             groups.push((Group::Probe(k), start, points.len() - start));
+        }
+        for (k, c) in self.sub_policies.iter().enumerate() {
+            if let Some((_, probes)) = c.suspect.as_ref().and_then(|s| s.retest.as_ref()) {
+                let start = points.len();
+                points.extend(probes.iter().cloned());
+                groups.push((Group::Retest(k), start, probes.len()));
+            }
         }
         if self.sub_policies.is_empty() && self.candidates.is_empty() {
             let n = self.exploration_batch(&mut points, &mut rng);
@@ -494,6 +578,7 @@ mod tests {
             best_reward: -0.0025,
             last_improved: 0,
             spread: None,
+            suspect: None,
         });
         for it in 1..=5 {
             let xs = a.ask().unwrap();

@@ -2,8 +2,8 @@
 //! what the run cannot recompute from its hyperparameters and box, with every
 //! index and size checked when it is read back.
 
-use super::explore::Candidate;
-use super::subpolicy::SubPolicy;
+use super::explore::{Candidate, HillValleyTest};
+use super::subpolicy::{SubPolicy, Suspect};
 use super::{Batch, DpReps, DpRepsParams, Group};
 use crate::error::{Error, Result};
 use crate::problems::Bounds;
@@ -28,6 +28,10 @@ pub struct DpRepsSaved {
     explorations: usize,
     empty_explorations: usize,
     round_spawned: usize,
+    /// The round's candidate for probation (absent in files written before
+    /// probation).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    rejected: Option<Box<SubPolicySaved>>,
 }
 
 /// A live sub-policy.
@@ -39,6 +43,21 @@ struct SubPolicySaved {
     best_reward: f64,
     last_improved: usize,
     spread: Option<f64>,
+    /// Set while on probation (absent in files written before probation).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    suspect: Option<SuspectSaved>,
+}
+
+/// A sub-policy's probation: its reference, and the repeated test once scheduled.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SuspectSaved {
+    reference: Vec<f64>,
+    reference_reward: f64,
+    start: f64,
+    retest_floor: Option<f64>,
+    retest_probes: Option<Vec<Vec<f64>>>,
+    cleared: bool,
 }
 
 /// A candidate sub-policy and its hill-valley tests.
@@ -55,6 +74,10 @@ struct CandidateSaved {
 #[serde(deny_unknown_fields)]
 struct TestSaved {
     reference_reward: f64,
+    /// The reference when it is a found solution (absent in files written
+    /// before probation, which then never puts the candidate on probation).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    reference: Option<Vec<f64>>,
     probes: Vec<Vec<f64>>,
 }
 
@@ -84,6 +107,12 @@ enum PartSaved {
         start: usize,
         len: usize,
     },
+    /// The repeated hill-valley probes of sub-policy `index`, on probation.
+    Retest {
+        index: usize,
+        start: usize,
+        len: usize,
+    },
 }
 
 impl SubPolicySaved {
@@ -94,15 +123,53 @@ impl SubPolicySaved {
             best_reward: s.best_reward,
             last_improved: s.last_improved,
             spread: s.spread,
+            suspect: s.suspect.as_ref().map(|p| SuspectSaved {
+                reference: p.reference.clone(),
+                reference_reward: p.reference_reward,
+                start: p.start,
+                retest_floor: p.retest.as_ref().map(|r| r.0),
+                retest_probes: p.retest.as_ref().map(|r| r.1.clone()),
+                cleared: p.cleared,
+            }),
         }
     }
 
     fn restore(self, a: &DpReps) -> Result<SubPolicy> {
+        let d = a.bounds.dim();
         check_points(
             "dp-reps: a best sample",
             std::slice::from_ref(&self.best_x),
-            a.bounds.dim(),
+            d,
         )?;
+        let suspect = match self.suspect {
+            None => None,
+            Some(p) => {
+                check_points(
+                    "dp-reps: a probation reference",
+                    std::slice::from_ref(&p.reference),
+                    d,
+                )?;
+                let retest = match (p.retest_floor, p.retest_probes) {
+                    (None, None) => None,
+                    (Some(floor), Some(probes)) => {
+                        check_points("dp-reps: probation probes", &probes, d)?;
+                        Some((floor, probes))
+                    }
+                    _ => {
+                        return Err(Error::input(
+                            "dp-reps: a probation retest needs both its floor and its probes",
+                        ));
+                    }
+                };
+                Some(Suspect {
+                    reference: p.reference,
+                    reference_reward: p.reference_reward,
+                    start: p.start,
+                    retest,
+                    cleared: p.cleared,
+                })
+            }
+        };
         Ok(SubPolicy {
             dist: GaussianSearch::restore(
                 self.distribution,
@@ -113,6 +180,7 @@ impl SubPolicySaved {
             best_reward: self.best_reward,
             last_improved: self.last_improved,
             spread: self.spread,
+            suspect,
         })
     }
 }
@@ -133,9 +201,10 @@ impl From<&DpReps> for DpRepsSaved {
                     tests: c
                         .tests
                         .iter()
-                        .map(|(r, probes)| TestSaved {
-                            reference_reward: *r,
-                            probes: probes.clone(),
+                        .map(|t| TestSaved {
+                            reference_reward: t.reward,
+                            reference: t.solution.clone(),
+                            probes: t.probes.clone(),
                         })
                         .collect(),
                     passed: c.passed,
@@ -150,6 +219,7 @@ impl From<&DpReps> for DpRepsSaved {
                         Group::Explore => PartSaved::Explore { start, len },
                         Group::SubPolicy(index) => PartSaved::SubPolicy { index, start, len },
                         Group::Probe(index) => PartSaved::Probe { index, start, len },
+                        Group::Retest(index) => PartSaved::Retest { index, start, len },
                     })
                     .collect(),
             }),
@@ -158,6 +228,7 @@ impl From<&DpReps> for DpRepsSaved {
             explorations: a.explorations,
             empty_explorations: a.empty_explorations,
             round_spawned: a.round_spawned,
+            rejected: a.rejected.as_ref().map(|s| Box::new(SubPolicySaved::of(s))),
         }
     }
 }
@@ -189,13 +260,24 @@ impl DpRepsSaved {
             }
             for t in &c.tests {
                 check_points("dp-reps: hill-valley probes", &t.probes, d)?;
+                if let Some(y) = &t.reference {
+                    check_points(
+                        "dp-reps: a hill-valley reference",
+                        std::slice::from_ref(y),
+                        d,
+                    )?;
+                }
             }
             candidates.push(Candidate {
                 comp: c.sub_policy.restore(&a)?,
                 tests: c
                     .tests
                     .into_iter()
-                    .map(|t| (t.reference_reward, t.probes))
+                    .map(|t| HillValleyTest {
+                        reward: t.reference_reward,
+                        solution: t.reference,
+                        probes: t.probes,
+                    })
                     .collect(),
                 passed: c.passed,
             });
@@ -212,6 +294,13 @@ impl DpRepsSaved {
                     }
                     PartSaved::Probe { index, start, len } if index < a.candidates.len() => {
                         (Group::Probe(index), start, len)
+                    }
+                    PartSaved::Retest { index, start, len }
+                        if a.sub_policies.get(index).is_some_and(|s| {
+                            s.suspect.as_ref().is_some_and(|p| p.retest.is_some())
+                        }) =>
+                    {
+                        (Group::Retest(index), start, len)
                     }
                     _ => {
                         return Err(Error::input(
@@ -246,6 +335,10 @@ impl DpRepsSaved {
         a.explorations = self.explorations;
         a.empty_explorations = self.empty_explorations;
         a.round_spawned = self.round_spawned;
+        a.rejected = match self.rejected {
+            Some(s) => Some(Box::new(s.restore(&a)?)),
+            None => None,
+        };
         Ok(a)
     }
 }

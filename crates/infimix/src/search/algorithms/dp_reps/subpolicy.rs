@@ -24,6 +24,36 @@ pub(super) struct SubPolicy {
     /// new sub-policy (split off or spawned), whose members were drawn by
     /// another distribution and may be a few close samples.
     pub(super) spread: Option<f64>,
+    /// Set while the sub-policy is on probation (see [`Suspect`]).
+    pub(super) suspect: Option<Suspect>,
+}
+
+/// A sub-policy on probation: it was spawned from a candidate that a
+/// hill-valley test put in the basin of a found solution, the `reference`.
+///
+/// Far from the optima that test is weak: a sample whose reward is far below
+/// the reference's sees the reward rise all along the segment to it whichever
+/// basin it lies in (in 20 dimensions a uniform sample is never near an
+/// optimum, and every candidate of an exploration after the first was rejected
+/// so). So when an exploration round would otherwise spawn nothing, its best
+/// candidate rejected by a found solution climbs on probation, and the test is
+/// repeated when it has come halfway to the reference: a sub-policy in the
+/// reference's basin is then near it, and no valley drops it; one in another
+/// basin shows the valley and goes on untested.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct Suspect {
+    /// The found solution the candidate was put with, and its reward.
+    pub(super) reference: Vec<f64>,
+    pub(super) reference_reward: f64,
+    /// The distance from the candidate's anchor to the reference.
+    pub(super) start: f64,
+    /// The repeated test once scheduled: its reward floor (the lower of the
+    /// sub-policy's best reward then and the reference's) and its probes.
+    pub(super) retest: Option<(f64, Vec<Vec<f64>>)>,
+    /// The repeated test found a valley: the sub-policy is in a basin of its
+    /// own and is not tested again (it still counts as a new mode only if it
+    /// retires as a new good solution).
+    pub(super) cleared: bool,
 }
 
 impl DpReps {
@@ -160,6 +190,7 @@ impl DpReps {
             best_reward: rewards[best],
             last_improved: self.iteration,
             spread: Some(rewards[best] - worst),
+            suspect: None,
         })
     }
 
