@@ -5,7 +5,7 @@
 #   crates/infimix-py/run-tests.sh            # venv in $INFIMIX_PY_VENV (default: a temporary one)
 #
 # The crate is outside the Cargo workspace (see its Cargo.toml), so it has its
-# own Cargo.lock. Cargo runs without --locked here: when the library
+# own Cargo.lock and target/. Cargo runs without --locked here: when the library
 # gains a dependency, the crate's Cargo.lock gains it too (its other pins stay),
 # instead of this step failing until someone refreshes it. Prints pytest's
 # summary line last.
@@ -21,21 +21,14 @@ python3 -m venv "$venv"
 "$venv/bin/python" -m pip install --quiet --disable-pip-version-check \
   maturin==1.16.0 numpy==2.4.6 scipy==1.17.1 scikit-learn==1.9.1 pytest==9.2.0
 
-# Built into the workspace's target directory with the workspace's dev
-# profile (repeated in this crate's Cargo.toml): the dependencies that the Rust
-# tests and clippy compiled, with the same versions, features and profile, are
-# reused instead of compiled again (a release build of them took 1.5 minutes of
-# CI). The tests need no release build; `pip install ./crates/infimix-py` makes one.
-export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$(cd ../.. && pwd)/target}"
-
 echo "== infimix-py: cargo fmt --check, clippy"
 cargo fmt --check
 export PYO3_PYTHON="$venv/bin/python"
 cargo clippy --all-targets -- -D warnings
 
-echo "== infimix-py: maturin build (dev profile), pip install"
+echo "== infimix-py: maturin build, pip install"
 wheels=$(mktemp -d)
-"$venv/bin/maturin" build --profile dev --quiet --interpreter "$venv/bin/python" --out "$wheels"
+"$venv/bin/maturin" build --release --quiet --interpreter "$venv/bin/python" --out "$wheels"
 "$venv/bin/python" -m pip install --quiet --disable-pip-version-check --no-deps --force-reinstall "$wheels"/infimix-*.whl
 rm -rf "$wheels"
 
