@@ -64,25 +64,9 @@ pub fn by_name(name: &str, cec_data: Option<&Path>) -> Result<Box<dyn Problem>> 
             })?;
         return Ok(Box::new(ArmReach::new(n)?));
     }
-    if let Some(args) = name.strip_prefix("funnels:") {
-        let parts: Vec<&str> = args.split(':').collect();
-        let bad = || {
-            Error::input(format!(
-                "'{name}': write funnels:D, funnels:D:K or funnels:D:K:SEED with non-negative \
-                 integers (D = 1..100 dimensions, K = 1..32 funnels)"
-            ))
-        };
-        if parts.len() > 3 {
-            return Err(bad());
-        }
-        let num = |i: usize, default: u64| -> Result<u64> {
-            parts
-                .get(i)
-                .map_or(Ok(default), |s| s.parse::<u64>().map_err(|_| bad()))
-        };
-        let d = usize::try_from(num(0, 0)?).map_err(|_| bad())?;
-        let k = usize::try_from(num(1, 4)?).map_err(|_| bad())?;
-        return Ok(Box::new(Funnels::new(d, k, num(2, 0)?)?));
+    if let Some(args) = funnels_args(name) {
+        let (d, k, seed) = args?;
+        return Ok(Box::new(Funnels::new(d, k, seed)?));
     }
     match name {
         "arm-reach" => Ok(Box::new(ArmReach::new(2)?)),
@@ -92,6 +76,33 @@ pub fn by_name(name: &str, cec_data: Option<&Path>) -> Result<Box<dyn Problem>> 
         "camel" => Ok(Box::new(SixHumpCamel::new())),
         _ => Err(unknown()),
     }
+}
+
+/// `(D, K, SEED)` of a name `funnels:D[:K[:SEED]]` (K default 4, SEED 0);
+/// `None` for a name of another family. The ranges are [`Funnels::new`]'s.
+fn funnels_args(name: &str) -> Option<Result<(usize, usize, u64)>> {
+    let args = name.strip_prefix("funnels:")?;
+    let parts: Vec<&str> = args.split(':').collect();
+    let bad = || {
+        Error::input(format!(
+            "'{name}': write funnels:D, funnels:D:K or funnels:D:K:SEED with non-negative \
+             integers (D = 1..100 dimensions, K = 1..32 funnels)"
+        ))
+    };
+    if parts.len() > 3 {
+        return Some(Err(bad()));
+    }
+    let num = |i: usize, default: u64| -> Result<u64> {
+        parts
+            .get(i)
+            .map_or(Ok(default), |s| s.parse::<u64>().map_err(|_| bad()))
+    };
+    let parsed = (|| {
+        let d = usize::try_from(num(0, 0)?).map_err(|_| bad())?;
+        let k = usize::try_from(num(1, 4)?).map_err(|_| bad())?;
+        Ok((d, k, num(2, 0)?))
+    })();
+    Some(parsed)
 }
 
 /// The default evaluation budget for `name`: the CEC 2013 MaxFEs for `cec2013:P`
@@ -104,11 +115,7 @@ pub fn default_budget(name: &str) -> usize {
         "via-obstacle:2" => return 400_000,
         _ => {}
     }
-    if let Some(d) = name
-        .strip_prefix("funnels:")
-        .and_then(|a| a.split(':').next())
-        .and_then(|d| d.parse::<usize>().ok())
-    {
+    if let Some(Ok((d, _, _))) = funnels_args(name) {
         return d.saturating_mul(10_000).max(50_000);
     }
     name.strip_prefix("cec2013:")

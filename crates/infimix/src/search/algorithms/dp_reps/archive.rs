@@ -19,23 +19,26 @@ impl DpReps {
             .collect()
     }
 
+    /// Adds `(x, reward)` to `archive`, or keeps the better of it and an
+    /// archived solution within `radius`; returns whether it was new.
     pub(super) fn archive_insert(
         archive: &mut Vec<Solution>,
         x: Vec<f64>,
         reward: f64,
         radius: f64,
-    ) {
+    ) -> bool {
         if let Some(s) = archive.iter_mut().find(|s| dist(&s.x, &x) <= radius) {
             if reward > s.reward {
                 s.x = x;
                 s.reward = reward;
             }
-            return;
+            return false;
         }
         archive.push(Solution {
             x,
             reward,
             weight: 0.0,
         });
+        true
     }
 }

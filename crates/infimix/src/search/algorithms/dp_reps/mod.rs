@@ -344,15 +344,15 @@ impl DpReps {
                 } else if !converged {
                     ev.stalled += 1;
                 }
-                let before = archive.len();
                 let good = c.best_reward >= best_found - self.params.report_tolerance;
-                Self::archive_insert(&mut archive, c.best_x, c.best_reward, radius);
+                let suspect = c.suspect.is_some();
+                let new = Self::archive_insert(&mut archive, c.best_x, c.best_reward, radius);
                 // A sub-policy on probation that ends as a new good solution
                 // was in a basin of its own worth reporting: a new mode for the
-                // stop rule. (Counting a new local optimum too kept every run on
-                // via-obstacle going, each empty round finding one: 26 000 ->
-                // 135 000 evaluations.)
-                confirmed |= c.suspect.is_some() && good && archive.len() > before;
+                // stop rule. A new local optimum is not: on a landscape of many
+                // local optima an empty round's probation often climbs to one,
+                // and counting it would keep every such run from stopping.
+                confirmed |= suspect && good && new;
             } else {
                 if let Some(s) = &mut c.suspect
                     && s.retest.is_none()

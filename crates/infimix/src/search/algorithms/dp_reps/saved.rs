@@ -55,9 +55,17 @@ struct SuspectSaved {
     reference: Vec<f64>,
     reference_reward: f64,
     start: f64,
-    retest_floor: Option<f64>,
-    retest_probes: Option<Vec<Vec<f64>>>,
+    retest: Option<RetestSaved>,
     cleared: bool,
+}
+
+/// A scheduled repeat of a probation's hill-valley test: the reward floor and
+/// the probes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RetestSaved {
+    floor: f64,
+    probes: Vec<Vec<f64>>,
 }
 
 /// A candidate sub-policy and its hill-valley tests.
@@ -127,8 +135,10 @@ impl SubPolicySaved {
                 reference: p.reference.clone(),
                 reference_reward: p.reference_reward,
                 start: p.start,
-                retest_floor: p.retest.as_ref().map(|r| r.0),
-                retest_probes: p.retest.as_ref().map(|r| r.1.clone()),
+                retest: p.retest.as_ref().map(|(floor, probes)| RetestSaved {
+                    floor: *floor,
+                    probes: probes.clone(),
+                }),
                 cleared: p.cleared,
             }),
         }
@@ -149,17 +159,12 @@ impl SubPolicySaved {
                     std::slice::from_ref(&p.reference),
                     d,
                 )?;
-                let retest = match (p.retest_floor, p.retest_probes) {
-                    (None, None) => None,
-                    (Some(floor), Some(probes)) => {
-                        check_points("dp-reps: probation probes", &probes, d)?;
-                        Some((floor, probes))
+                let retest = match p.retest {
+                    Some(r) => {
+                        check_points("dp-reps: probation probes", &r.probes, d)?;
+                        Some((r.floor, r.probes))
                     }
-                    _ => {
-                        return Err(Error::input(
-                            "dp-reps: a probation retest needs both its floor and its probes",
-                        ));
-                    }
+                    None => None,
                 };
                 Some(Suspect {
                     reference: p.reference,
