@@ -631,3 +631,87 @@ fn shell_example_runs_to_the_end() {
     assert!(text.contains("finished"), "{text}");
     assert!(text.contains("4 solution(s)"), "{text}");
 }
+
+/// Two `tell`s of the same pending batch, started together, 100 times: the
+/// state file's lock makes them take turns, so exactly one is taken and the
+/// other is refused ("no batch is pending"); no told batch is ever lost.
+#[test]
+fn concurrent_tells_lose_no_update() {
+    let dir = tempfile::tempdir().unwrap();
+    let state = init(
+        dir.path(),
+        &[
+            "--problem",
+            "himmelblau",
+            "--algo",
+            "reps",
+            "--full-budget",
+            "--budget",
+            "1000000",
+        ],
+    );
+    let rewards = dir.path().join("r.csv");
+    let mut evaluations = 0;
+    let mut lost = 0;
+    for trial in 0..100 {
+        let batch = ask(&state);
+        let n = batch.lines().count();
+        fs::write(&rewards, rewards_of(&batch)).unwrap();
+        let tells: Vec<_> = (0..2)
+            .map(|_| {
+                std::process::Command::new(bin())
+                    .args(["--quiet", "tell", "--state", path_str(&state), "--rewards"])
+                    .arg(&rewards)
+                    .stderr(std::process::Stdio::piped())
+                    .spawn()
+                    .unwrap()
+            })
+            .collect();
+        let outcomes: Vec<_> = tells
+            .into_iter()
+            .map(|c| c.wait_with_output().unwrap())
+            .collect();
+        let taken = outcomes.iter().filter(|o| o.status.success()).count();
+        for o in outcomes.iter().filter(|o| !o.status.success()) {
+            let err = String::from_utf8_lossy(&o.stderr);
+            assert!(err.contains("no batch is pending"), "trial {trial}: {err}");
+        }
+        assert_eq!(
+            taken, 1,
+            "trial {trial}: {taken} tells of one batch succeeded"
+        );
+        evaluations += n * taken;
+        let told = status_json(&state)["evaluations"].as_u64().unwrap() as usize;
+        if told != evaluations {
+            lost += 1;
+            evaluations = told;
+        }
+    }
+    assert_eq!(lost, 0, "{lost} of 100 trials lost an update");
+}
+
+/// A second process that cannot get the lock in --wait seconds fails with a
+/// message, and the state file is left as it was.
+#[test]
+fn a_held_state_file_makes_others_wait_then_fail() {
+    let dir = tempfile::tempdir().unwrap();
+    let state = init(dir.path(), &["--problem", "himmelblau"]);
+    let before = fs::read(&state).unwrap();
+    let held = fs::File::open(&state).unwrap();
+    held.lock().unwrap();
+    let started = std::time::Instant::now();
+    let out = infimix()
+        .args(["ask", "--wait", "0.3", "--state", path_str(&state)])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("another process holds the state file"),
+        "{err}"
+    );
+    assert!(started.elapsed() >= std::time::Duration::from_millis(300));
+    assert_eq!(fs::read(&state).unwrap(), before);
+    drop(held);
+    ask(&state);
+}

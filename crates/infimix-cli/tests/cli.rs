@@ -236,7 +236,7 @@ fn bad_flags_fail_before_writing() {
         (
             vec!["--plot", "out.jpg"],
             1,
-            "figures are written as .png or .svg",
+            "the extension must be one of .png, .svg",
         ),
         (vec!["--alpha", "-1"], 2, "unexpected argument '-1'"),
     ] {

@@ -3,7 +3,10 @@
 //! (the `infimix` command line, the experiments, the fuzz targets) reads and
 //! writes them the same way.
 //!
-//! - [`mod@write`]: atomic (and, for state files, durable) replacement of outputs;
+//! - [`mod@write`]: atomic (and, for state files, durable) replacement of outputs,
+//!   in-place writes to devices, FIFOs and standard output, checks of output
+//!   paths before the work;
+//! - [`lock`]: the advisory lock of a state file for a read-modify-write step;
 //! - [`state`]: state files of ask/tell runs and checkpoints on disk, and the
 //!   checkpoints of commands made of many runs;
 //! - [`run_file`]: TOML run files;
@@ -13,6 +16,7 @@
 
 pub mod csv;
 pub mod figures;
+pub mod lock;
 pub mod report;
 pub mod run_file;
 pub mod state;

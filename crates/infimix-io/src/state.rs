@@ -4,9 +4,11 @@
 //!
 //! A state file is replaced atomically and durably ([`crate::write`]), so a
 //! crash or a kill at any moment leaves either the old state or the new one.
-//! One process at a time should drive a state file.
+//! A step that changes it holds its lock ([`crate::lock`]) from the read to
+//! the write, so steps of two processes on one run take turns.
 
-use crate::write::write_text_durably;
+use crate::lock::LockedFile;
+use crate::write::write_bytes_durably;
 use anyhow::{Context as _, Result, anyhow, bail};
 use infimix::persist::StateFile;
 use serde::de::DeserializeOwned;
@@ -27,7 +29,23 @@ pub fn read_state(path: &Path) -> Result<StateFile> {
 
 /// Writes `state` to `path` atomically and durably.
 pub fn write_state(path: &Path, state: &StateFile) -> Result<()> {
-    write_text_durably(path, &state.to_text()?)
+    write_bytes_durably(path, state.to_text()?.as_bytes())
+}
+
+/// Locks the state file at `path` (waiting up to `wait` for another process)
+/// and reads it: the start of a step that changes the run. Write the new
+/// state with [`LockedFile::write`] before dropping the lock.
+pub fn lock_state(path: &Path, wait: std::time::Duration) -> Result<(LockedFile, StateFile)> {
+    let mut lock = LockedFile::acquire(path, "the state file", wait)?;
+    let Some(bytes) = lock.read()? else {
+        bail!(
+            "there is no state file {}; create a run with `infimix init --state {}`",
+            path.display(),
+            path.display()
+        );
+    };
+    let state = StateFile::from_text(&bytes, &path.display().to_string())?;
+    Ok((lock, state))
 }
 
 /// The version of [`RunsCheckpoint`] files.
@@ -108,6 +126,6 @@ impl<T: Serialize + DeserializeOwned> RunsCheckpoint<T> {
         let mut buf = Vec::new();
         ciborium::into_writer(self, &mut buf)
             .map_err(|e| anyhow!("cannot write the checkpoint: {e}"))?;
-        crate::write::write_bytes_durably(path, &buf)
+        write_bytes_durably(path, &buf)
     }
 }

@@ -10,8 +10,11 @@
 //! ```
 //!
 //! Every command reads the state file, does one step and writes it back
-//! atomically ([`crate::state_file`]); a failed step leaves the file exactly as
-//! it was.
+//! atomically ([`infimix_io::state`]); a failed step leaves the file exactly as
+//! it was. A step holds the state file's lock from the read to the write
+//! ([`infimix_io::lock`]), so steps of two processes on one run take turns: a
+//! second process waits for the first (up to --wait seconds), then reads what
+//! the first one wrote.
 
 use super::Context;
 use anyhow::{Context as _, Result, anyhow, bail};
@@ -23,8 +26,9 @@ use infimix::search::ask_tell::{AskTell, StopReason};
 use infimix::search::config::{BoundsConfig, DEFAULT_BUDGET, RunConfig, RunSpec};
 use infimix::search::session::Session;
 use infimix_io::csv::{csv_row, parse_rewards};
-use infimix_io::state::{read_state, write_state};
-use infimix_io::write::write_text_durably;
+use infimix_io::lock::{DEFAULT_WAIT, LockedFile};
+use infimix_io::state::{lock_state, read_state};
+use infimix_io::write::{check_distinct, check_output};
 use serde::Serialize;
 use std::io::Read as _;
 use std::path::{Path, PathBuf};
@@ -68,6 +72,25 @@ pub struct InitArgs {
     /// Replace an existing state file.
     #[arg(long)]
     pub force: bool,
+    #[command(flatten)]
+    pub lock: LockArgs,
+}
+
+/// How a step waits for another process that drives the same run.
+#[derive(Debug, Clone, clap::Args)]
+pub struct LockArgs {
+    /// Wait up to SECONDS for another infimix process that holds the state file
+    /// (one process at a time changes a run; the others take turns), then fail.
+    #[arg(long, value_name = "SECONDS", default_value_t = DEFAULT_WAIT.as_secs_f64())]
+    pub wait: f64,
+}
+
+impl LockArgs {
+    /// The wait, checked.
+    fn duration(&self) -> Result<std::time::Duration> {
+        std::time::Duration::try_from_secs_f64(self.wait)
+            .map_err(|_| anyhow!("--wait {} must be a number of seconds >= 0", self.wait))
+    }
 }
 
 /// Arguments of `infimix ask`.
@@ -83,9 +106,12 @@ pub struct AskArgs {
     /// The state file (from `infimix init`).
     #[arg(long, value_name = "FILE")]
     pub state: PathBuf,
-    /// Where to write the points (default: standard output).
+    /// Where to write the points (default, or "-": standard output). A FIFO or a
+    /// device is written in place.
     #[arg(long, short, value_name = "FILE")]
     pub output: Option<PathBuf>,
+    #[command(flatten)]
+    pub lock: LockArgs,
 }
 
 /// Arguments of `infimix tell`.
@@ -104,6 +130,8 @@ pub struct TellArgs {
     /// The rewards, one per line ("-" for standard input).
     #[arg(long, short, value_name = "FILE")]
     pub rewards: PathBuf,
+    #[command(flatten)]
+    pub lock: LockArgs,
 }
 
 /// Arguments of `infimix status`.
@@ -186,7 +214,9 @@ pub fn new_session(config: &RunConfig, bounds: &Bounds) -> Result<Session> {
 }
 
 pub fn run_init(_ctx: &Context, args: InitArgs) -> Result<()> {
-    if args.state.exists() && !args.force {
+    check_output(&args.state, "--state", None)?;
+    let mut lock = LockedFile::acquire(&args.state, "the state file", args.lock.duration()?)?;
+    if lock.exists() && !args.force {
         bail!(
             "{} exists; pass --force to replace it (the run in it is lost), or continue it with \
              `infimix ask --state {}`",
@@ -197,7 +227,7 @@ pub fn run_init(_ctx: &Context, args: InitArgs) -> Result<()> {
     let (config, bounds) = init_config(&args)?;
     let session = new_session(&config, &bounds)?;
     let state = StateFile::new(config, bounds, session);
-    write_state(&args.state, &state)?;
+    lock.write(state.to_text()?.as_bytes())?;
     let c = &state.config;
     eprintln!(
         "created {}: {} in {} dimensions, seed {}, budget {}; next: infimix ask --state {}",
@@ -213,27 +243,32 @@ pub fn run_init(_ctx: &Context, args: InitArgs) -> Result<()> {
 
 /// Writes `state` back only if its text changed (so an idle step leaves the
 /// file byte for byte as it was).
-fn save_if_changed(path: &Path, old_text: &str, state: &StateFile) -> Result<()> {
+fn save_if_changed(lock: &mut LockedFile, old_text: &str, state: &StateFile) -> Result<()> {
     let text = state.to_text()?;
     if text != old_text {
-        write_text_durably(path, &text)?;
+        lock.write(text.as_bytes())?;
     }
     Ok(())
 }
 
-fn load(path: &Path) -> Result<(StateFile, String)> {
-    let state = read_state(path)?;
+/// Locks and reads the state file; also returns its text as written now.
+fn load(path: &Path, lock: &LockArgs) -> Result<(LockedFile, StateFile, String)> {
+    let (lock, state) = lock_state(path, lock.duration()?)?;
     let text = state.to_text()?;
-    Ok((state, text))
+    Ok((lock, state, text))
 }
 
 pub fn run_ask(_ctx: &Context, args: AskArgs) -> Result<()> {
-    let (mut state, text) = load(&args.state)?;
+    if let Some(p) = &args.output {
+        check_output(p, "--output", None)?;
+        check_distinct(&[("--output", p)], &[("--state", &args.state)])?;
+    }
+    let (mut lock, mut state, text) = load(&args.state, &args.lock)?;
     let batch = state
         .session
         .ask()
         .with_context(|| format!("asking {} for its next batch", args.state.display()))?;
-    save_if_changed(&args.state, &text, &state)?;
+    save_if_changed(&mut lock, &text, &state)?;
     let mut out = String::with_capacity(batch.len() * 24 * state.bounds.dim());
     for x in &batch {
         out.push_str(&csv_row(x));
@@ -247,20 +282,12 @@ pub fn run_ask(_ctx: &Context, args: AskArgs) -> Result<()> {
             state.session.iterations()
         );
     }
-    match &args.output {
-        Some(p) => infimix_io::write::write_bytes(p, out.as_bytes())?,
-        None => {
-            use std::io::Write as _;
-            let mut so = std::io::stdout().lock();
-            so.write_all(out.as_bytes())?;
-            so.flush()?;
-        }
-    }
-    Ok(())
+    let output = args.output.as_deref().unwrap_or(Path::new("-"));
+    infimix_io::write::write_bytes(output, out.as_bytes())
 }
 
 pub fn run_tell(_ctx: &Context, args: TellArgs) -> Result<()> {
-    let (mut state, text) = load(&args.state)?;
+    let (mut lock, mut state, text) = load(&args.state, &args.lock)?;
     let Some(n) = state.session.pending() else {
         if state.session.is_finished() {
             bail!(
@@ -291,7 +318,7 @@ pub fn run_tell(_ctx: &Context, args: TellArgs) -> Result<()> {
         .session
         .tell(&rewards)
         .with_context(|| format!("telling {}", args.state.display()))?;
-    save_if_changed(&args.state, &text, &state)?;
+    save_if_changed(&mut lock, &text, &state)?;
     Ok(())
 }
 

@@ -290,9 +290,18 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
     if args.sweeps == 0 {
         bail!("--sweeps must be at least 1");
     }
-    if let Some(p) = &args.plot {
-        plot::check_extension(p)?;
-    }
+    write::check_outputs(
+        &[
+            ("--labels", Some(&args.labels)),
+            ("--model", args.model.as_deref()),
+            ("--plot", args.plot.as_deref()),
+        ],
+        &["--plot"],
+        &[
+            ("--input", Some(&args.input)),
+            ("--weights", args.weights.as_deref()),
+        ],
+    )?;
     let points = io::read_points(&args.input)?;
     let weights = match &args.weights {
         Some(w) => Some(io::read_weights(w, points.n, &args.input)?),

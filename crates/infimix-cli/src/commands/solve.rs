@@ -13,11 +13,12 @@ use infimix::search::ask_tell::{AskTell, IterationDiagnostics, Solution, StopRea
 use infimix::search::config::RunConfig;
 use infimix::search::registry;
 use infimix::search::session::{ProblemEvaluator, Session, TellOutcome};
+use infimix_io::csv;
 use infimix_io::figures as plot;
 use infimix_io::figures::landscape::{Landscape, Snapshot};
+use infimix_io::lock::LockedFile;
 use infimix_io::run_file::config_to_toml;
-use infimix_io::state::{read_state, write_state};
-use infimix_io::{csv, write};
+use infimix_io::write;
 use serde::Serialize;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
@@ -175,13 +176,20 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
     let problem = by_name(&problem_name, args.run.cec_data.as_deref())
         .with_context(|| format!("--problem {problem_name} (choose one of: {PROBLEM_NAMES})"))?;
     let bounds = config.search_box(Some(problem.bounds()))?;
+    check_solve_outputs(&args, bounds.dim())?;
     let budget = config.budget_or(infimix::search::config::DEFAULT_BUDGET);
     let pool = infimix_experiments::thread_pool(args.threads)?;
-    let mut session = match &args.checkpoint {
-        Some(path) => open_checkpoint(path, args.resume, &config, &bounds)?,
-        None => config
-            .new_session(bounds.clone())
-            .with_context(|| format!("algorithm {algo_name}"))?,
+    let (mut session, mut checkpoint) = match &args.checkpoint {
+        Some(path) => {
+            let (session, lock) = open_checkpoint(path, args.resume, &config, &bounds)?;
+            (session, Some(lock))
+        }
+        None => (
+            config
+                .new_session(bounds.clone())
+                .with_context(|| format!("algorithm {algo_name}"))?,
+            None,
+        ),
     };
     let bar = progress::bar(budget as u64, "evaluations", ctx.quiet);
     bar.set_position(session.evaluations() as u64);
@@ -189,9 +197,13 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
     // After every tell: the progress bar, and the checkpoint when asked for.
     let mut observer = |s: &Session, _: &TellOutcome| -> infimix::Result<ControlFlow<()>> {
         bar.set_position(s.evaluations() as u64);
-        if let Some(path) = &args.checkpoint {
+        if let Some(lock) = checkpoint.as_mut() {
             let state = StateFile::new(config.clone(), bounds.clone(), s.clone());
-            write_state(path, &state).map_err(|e| infimix::Error::input(format!("{e:#}")))?;
+            state
+                .to_text()
+                .map_err(anyhow::Error::from)
+                .and_then(|text| lock.write(text.as_bytes()))
+                .map_err(|e| infimix::Error::input(format!("{e:#}")))?;
         }
         Ok(ControlFlow::Continue(()))
     };
@@ -283,13 +295,6 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
         result.solutions.len()
     );
     if let Some(path) = &args.plot {
-        if problem.dim() != 2 {
-            bail!(
-                "--plot draws 2-D problems only; {} has {} dimensions",
-                problem_name,
-                problem.dim()
-            );
-        }
         plot::save(path, &landscape(title.clone()))?;
     }
     if let Some(path) = &args.report {
@@ -314,23 +319,44 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
     Ok(())
 }
 
-/// Opens the checkpoint of a run: continues it with `--resume` (after checking
-/// it belongs to this run), starts a new one otherwise (refusing to replace an
-/// existing file without `--resume`).
+/// Checks every output of a `solve` before the run, so that a bad path is
+/// reported before the work rather than after it.
+fn check_solve_outputs(args: &Args, dim: usize) -> Result<()> {
+    if args.plot.is_some() && dim != 2 {
+        bail!("--plot draws 2-D problems only; this search box has {dim} dimensions");
+    }
+    write::check_outputs(
+        &[
+            ("--json", args.json.as_deref()),
+            ("--csv", args.csv.as_deref()),
+            ("--plot", args.plot.as_deref()),
+            ("--report", args.report.as_deref()),
+            ("--checkpoint", args.checkpoint.as_deref()),
+        ],
+        &["--plot"],
+        &[("--config", args.run.config.as_deref())],
+    )
+}
+
+/// Opens the checkpoint of a run under its lock (held for the whole run):
+/// continues it with `--resume` (after checking it belongs to this run),
+/// starts a new one otherwise (refusing to replace an existing file without
+/// `--resume`).
 fn open_checkpoint(
     path: &Path,
     resume: bool,
     config: &RunConfig,
     bounds: &infimix::problems::Bounds,
-) -> Result<Session> {
-    if path.exists() {
+) -> Result<(Session, LockedFile)> {
+    let mut lock = LockedFile::acquire(path, "the checkpoint", std::time::Duration::ZERO)?;
+    if let Some(bytes) = lock.read()? {
         if !resume {
             bail!(
                 "the checkpoint {} exists; pass --resume to continue that run, or remove the file to start anew",
                 path.display()
             );
         }
-        let state = read_state(path)?;
+        let state = StateFile::from_text(&bytes, &path.display().to_string())?;
         if state.config != *config {
             let mine = config_to_toml(config)?;
             let theirs = config_to_toml(&state.config)?;
@@ -346,11 +372,12 @@ fn open_checkpoint(
                 path.display()
             );
         }
-        return Ok(state.session);
+        return Ok((state.session, lock));
     }
-    config
+    let session = config
         .new_session(bounds.clone())
-        .with_context(|| format!("algorithm {}", config.algorithm.name()))
+        .with_context(|| format!("algorithm {}", config.algorithm.name()))?;
+    Ok((session, lock))
 }
 
 /// Writes the HTML report of a run.

@@ -354,19 +354,8 @@ impl Figure for TraceFigure {
     }
 }
 
-/// Fails early (before any work) on a figure path plotters cannot write.
-pub fn check_extension(p: &Path) -> Result<()> {
-    let ok = p
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("png") || e.eq_ignore_ascii_case("svg"));
-    if !ok {
-        anyhow::bail!(
-            "{}: figures are written as .png or .svg; use one of these extensions",
-            p.display()
-        );
-    }
-    Ok(())
-}
+/// The extensions a figure can be written with.
+pub const FIGURE_EXTENSIONS: &[&str] = &["png", "svg"];
 
 /// The points coloured by cluster with the components' 2-sigma ellipses; for
 /// d > 2 the first two coordinates (said in the title); d = 1 is drawn against
