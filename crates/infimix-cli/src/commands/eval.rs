@@ -14,7 +14,9 @@ use std::path::PathBuf;
     about = "Evaluate a built-in problem at points read from CSV",
     long_about = "Read points (one per row, comma-separated, an optional header line) from a file \
 or standard input and write the problem's value (the reward, maximised) at each, one per line, \
-with 17 significant digits.\n\nExample:\n  echo 3,2 | infimix eval --problem himmelblau\n  \
+with 17 significant digits.\n\nEvery problem is defined on its search box (see `infimix solve --help`): a \
+point outside it is refused, as is a value that is not finite, with the point's number; nothing \
+is written then.\n\nExample:\n  echo 3,2 | infimix eval --problem himmelblau\n  \
 infimix eval --problem cec2013:12 --cec-data DIR --input points.csv"
 )]
 pub struct Args {
@@ -58,10 +60,41 @@ pub fn run(_ctx: &Context, args: Args) -> Result<()> {
             problem.dim()
         );
     }
+    let bounds = problem.bounds();
+    let mut values = Vec::with_capacity(points.n);
+    for i in 0..points.n {
+        let x = points.point(i);
+        if let Some(j) =
+            (0..x.len()).find(|&j| !(bounds.lower[j]..=bounds.upper[j]).contains(&x[j]))
+        {
+            bail!(
+                "{}: point {} lies outside the search box of {}: coordinate {} is {} but the box \
+                 is [{}, {}]; {} is defined on its box only",
+                path.display(),
+                i + 1,
+                args.problem,
+                j + 1,
+                x[j],
+                bounds.lower[j],
+                bounds.upper[j],
+                args.problem
+            );
+        }
+        let v = problem.evaluate(x);
+        if !v.is_finite() {
+            bail!(
+                "{}: the value of {} at point {} is {v}, not a finite number",
+                path.display(),
+                args.problem,
+                i + 1
+            );
+        }
+        values.push(v);
+    }
     let stdout = std::io::stdout();
     let mut out = std::io::BufWriter::new(stdout.lock());
-    for i in 0..points.n {
-        writeln!(out, "{}", full_precision(problem.evaluate(points.point(i))))?;
+    for v in values {
+        writeln!(out, "{}", full_precision(v))?;
     }
     out.flush()?;
     Ok(())
