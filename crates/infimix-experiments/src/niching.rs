@@ -95,7 +95,10 @@ pub fn parse_problems(s: &str) -> Result<Vec<usize>> {
         let b: usize = b
             .parse()
             .with_context(|| format!("--problems: '{part}' is not a number or range"))?;
-        if a < 1 || b > N_PROBLEMS || a > b {
+        if a > b {
+            bail!("--problems: the range '{part}' runs backwards; write {b}-{a}");
+        }
+        if a < 1 || b > N_PROBLEMS {
             bail!("--problems: '{part}' must lie within 1-{N_PROBLEMS}");
         }
         out.extend(a..=b);

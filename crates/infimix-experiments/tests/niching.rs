@@ -93,7 +93,7 @@ fn bad_problem_lists_are_refused() {
     let dir = tempfile::tempdir().unwrap();
     for (problems, needle) in [
         ("0", "must lie within 1-20"),
-        ("3-2", "must lie within 1-20"),
+        ("3-2", "runs backwards; write 2-3"),
         ("x", "'x' is not a number or range"),
         (",", "--problems is empty"),
     ] {

@@ -237,6 +237,8 @@ pub fn write_csv(path: &Path, header: &[&str], rows: &[Vec<String>]) -> Result<(
 pub fn parse_rewards(bytes: &[u8], origin: &str, expected: usize) -> Result<Vec<f64>> {
     let text = std::str::from_utf8(bytes)
         .map_err(|e| anyhow!("{origin}: a reward file must be text ({e})"))?;
+    // A byte-order mark, as some editors write, is accepted as in point files.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let mut rewards = Vec::with_capacity(expected);
     let mut last_line = 0;
     for (i, raw) in text.lines().enumerate() {

@@ -42,6 +42,17 @@ impl Error {
     }
 }
 
+/// A number as messages print it: as Rust writes it for ordinary magnitudes,
+/// with an exponent for very large or very small ones (Rust's `{}` writes
+/// `1e-300` with 300 digits).
+pub fn number(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() || (1e-5..1e16).contains(&v.abs()) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
 /// Checks that every value of `values` is finite; the error names the first bad index.
 pub fn check_finite(what: &str, values: &[f64]) -> Result<()> {
     match values.iter().position(|v| !v.is_finite()) {
@@ -60,7 +71,8 @@ pub(crate) fn check_positive(what: impl std::fmt::Display, v: f64) -> Result<()>
         Ok(())
     } else {
         Err(Error::param(format!(
-            "{what} = {v} must be a finite number > 0"
+            "{what} = {} must be a finite number > 0",
+            number(v)
         )))
     }
 }
@@ -72,7 +84,8 @@ pub(crate) fn check_non_negative(what: impl std::fmt::Display, v: f64) -> Result
         Ok(())
     } else {
         Err(Error::param(format!(
-            "{what} = {v} must be a finite number >= 0"
+            "{what} = {} must be a finite number >= 0",
+            number(v)
         )))
     }
 }

@@ -127,10 +127,19 @@ impl Default for RunConfig {
 
 impl RunConfig {
     /// Checks the values that do not depend on the problem: a positive budget
-    /// and iteration limit, a finite target, an archive of at least one point,
+    /// and iteration limit, a seed below 2^63, a finite target, an archive of at least one point,
     /// a valid box (and, when it is set, the hyperparameters for its dimension).
     pub fn validate(&self) -> Result<()> {
         self.run_options(DEFAULT_BUDGET).validate()?;
+        // A run file (TOML) holds signed 64-bit integers only.
+        if self.seed > i64::MAX as u64 {
+            return Err(Error::param(format!(
+                "seed {} is above 2^63 - 1 = {}, the largest a run file can hold; choose a \
+                 smaller seed",
+                self.seed,
+                i64::MAX
+            )));
+        }
         if let Some(b) = &self.bounds {
             let b = b
                 .to_bounds()
@@ -566,6 +575,7 @@ mod tests {
                 vec!["unknown algorithm 'nope'"],
             ),
             (json!({"seed": "x"}), vec!["invalid type"]),
+            (json!({"seed": 1u64 << 63}), vec!["above 2^63 - 1"]),
             (json!({"budget": 0}), vec!["budget"]),
             (json!({"algorithm": {"name": 3}}), vec!["as a string"]),
         ] {

@@ -103,7 +103,8 @@ pub(crate) fn fraction(algo: &str, name: &str, v: f64) -> Result<()> {
         Ok(())
     } else {
         Err(Error::param(format!(
-            "{algo}: {name} = {v} must be a fraction in [0, 1]"
+            "{algo}: {name} = {} must be a fraction in [0, 1]",
+            crate::error::number(v)
         )))
     }
 }
@@ -126,9 +127,10 @@ pub(crate) fn below_ln_n(algo: &str, epsilon: f64, n: usize) -> Result<()> {
     let max_kl = (n as f64).ln();
     if epsilon >= max_kl {
         return Err(Error::param(format!(
-            "{algo}: epsilon = {epsilon} is at least ln(N) = {max_kl:.4} for N = {n} samples, \
+            "{algo}: epsilon = {} is at least ln(N) = {max_kl:.4} for N = {n} samples, \
              the largest KL they can have; the update would put all weight on the best sample \
-             and collapse. Use a smaller epsilon or a larger population"
+             and collapse. Use a smaller epsilon or a larger population",
+            crate::error::number(epsilon)
         )));
     }
     Ok(())

@@ -360,8 +360,10 @@ impl RepsDual {
             return Ok(self.solution_at(s, MAX_DUAL_ITERATIONS));
         }
         Err(Error::numerical(format!(
-            "the REPS dual did not converge for epsilon = {epsilon}: |KL - epsilon| = {err:e} \
-             after {MAX_DUAL_ITERATIONS} iterations"
+            "the REPS dual did not converge for epsilon = {}: |KL - epsilon| = {err:e} \
+             after {MAX_DUAL_ITERATIONS} iterations; a KL bound this small or large cannot be \
+             met, use an epsilon nearer the default",
+            crate::error::number(epsilon)
         )))
     }
 

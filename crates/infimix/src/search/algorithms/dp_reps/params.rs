@@ -346,10 +346,16 @@ impl DpRepsParams {
         at_least(A, "population", self.population(d), 2)?;
         at_least(A, "mixture.min_particles", self.min_particles(d), 1)?;
         if self.explore_size(d) < 2 * self.min_particles(d) {
+            // An exploration round must be able to hold two clusters of the
+            // smallest size a sub-policy keeps.
             return Err(Error::param(format!(
-                "{A}: exploration.samples = {} must be at least 2 mixture.min_particles = {}",
+                "{A}: mixture.min_particles = {} needs exploration.samples of at least twice \
+                 that, {}, but exploration.samples is {}: lower mixture.min_particles to at \
+                 most {} or raise exploration.samples",
+                self.min_particles(d),
+                2 * self.min_particles(d),
                 self.explore_size(d),
-                2 * self.min_particles(d)
+                self.explore_size(d) / 2
             )));
         }
         Ok(Checked::new(self.clone(), d))

@@ -496,8 +496,9 @@ impl HiRepsDual {
             });
         }
         Err(Error::numerical(format!(
-            "the HiREPS dual (inner REPS problem) did not converge for epsilon = {epsilon}: \
-             |KL - epsilon| = {err:e}"
+            "the HiREPS dual (inner REPS problem) did not converge for epsilon = {}: \
+             |KL - epsilon| = {err:e}; use an epsilon nearer the default",
+            crate::error::number(epsilon)
         )))
     }
 
