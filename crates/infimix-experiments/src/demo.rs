@@ -39,6 +39,11 @@ pub struct Args {
 
 /// `infimix demo`.
 pub fn run(args: &Args, reporter: &dyn Reporter) -> Result<()> {
+    // The picture's directory is made, and its path checked, before the run.
+    if let Some(dir) = args.plot.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    }
+    infimix_io::write::check_outputs(&[("--plot", Some(&args.plot))], &["--plot"], &[])?;
     let problem = Himmelblau::new();
     let algo = DpRepsParams::default().build(problem.bounds().clone(), args.seed)?;
     let options = RunOptions {
@@ -119,9 +124,6 @@ pub fn run(args: &Args, reporter: &dyn Reporter) -> Result<()> {
         problem: &problem,
         snapshots,
     };
-    if let Some(dir) = args.plot.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    }
     plot::save(&args.plot, &fig)?;
     println!("picture: {}", args.plot.display());
     Ok(())

@@ -132,7 +132,7 @@ where
     } = checkpoint;
     let ck_path = &out.join("checkpoint.cbor");
     let bar = reporter.bar(jobs.len() as u64, "runs");
-    let ck = RunsCheckpoint::<(usize, T)>::open(ck_path, resume, kind, &key)?;
+    let (ck, lock) = RunsCheckpoint::<(usize, T)>::open(ck_path, resume, kind, &key)?;
     let mut done = vec![false; jobs.len()];
     for (i, _) in &ck.done {
         if *i >= jobs.len() || done[*i] {
@@ -145,20 +145,26 @@ where
     }
     let todo: Vec<usize> = (0..jobs.len()).filter(|&i| !done[i]).collect();
     bar.set_position((jobs.len() - todo.len()) as u64);
-    let ck = std::sync::Mutex::new(ck);
+    let ck = std::sync::Mutex::new((ck, lock));
     todo.par_iter().try_for_each(|&i| -> Result<()> {
         let r = run(&jobs[i])?;
         {
-            let mut ck = ck.lock().map_err(|_| anyhow!("a run panicked"))?;
+            let mut guard = ck.lock().map_err(|_| anyhow!("a run panicked"))?;
+            let (ck, lock) = &mut *guard;
             ck.done.push((i, r));
-            ck.save(ck_path)?;
+            ck.save(lock)?;
         }
         bar.inc(1);
         Ok(())
     })?;
     bar.finish();
     let mut slots: Vec<Option<T>> = (0..jobs.len()).map(|_| None).collect();
-    for (i, r) in ck.into_inner().map_err(|_| anyhow!("a run panicked"))?.done {
+    for (i, r) in ck
+        .into_inner()
+        .map_err(|_| anyhow!("a run panicked"))?
+        .0
+        .done
+    {
         slots[i] = Some(r);
     }
     slots
@@ -213,10 +219,14 @@ mod tests {
         let all = run_resumable(at(false, &key), &jobs, &Silent, square).unwrap();
         assert_eq!(all, vec![0, 1, 4, 9, 16, 25]);
         // Keep two saved runs; resuming runs only the other four.
-        let mut c: RunsCheckpoint<(usize, u64)> =
-            RunsCheckpoint::open(&ck, true, "test", &key).unwrap();
+        let (mut c, mut lock) =
+            RunsCheckpoint::<(usize, u64)>::open(&ck, true, "test", &key).unwrap();
         c.done.truncate(2);
-        c.save(&ck).unwrap();
+        c.save(&mut lock).unwrap();
+        // While this process holds the checkpoint, a second run of it is refused.
+        let e = run_resumable(at(true, &key), &jobs, &Silent, square).unwrap_err();
+        assert!(e.to_string().contains("another process holds"), "{e}");
+        drop(lock);
         let kept: Vec<usize> = c.done.iter().map(|d| d.0).collect();
         let ran = std::sync::Mutex::new(Vec::new());
         let again = run_resumable(at(true, &key), &jobs, &Silent, |j| {

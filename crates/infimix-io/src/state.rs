@@ -86,13 +86,20 @@ impl<T: Serialize + DeserializeOwned> RunsCheckpoint<T> {
     }
 
     /// The checkpoint at `path` if `resume` and it exists (checked to belong to
-    /// this `kind` and `key`), or a new one.
-    pub fn open(path: &Path, resume: bool, kind: &str, key: &serde_json::Value) -> Result<Self> {
-        if !resume || !path.exists() {
-            return Ok(Self::new(kind, key));
-        }
-        let bytes =
-            std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    /// this `kind` and `key`), or a new one; with the lock of `path`, held
+    /// until the command ends, so that a second command writing the same
+    /// checkpoint fails at once instead of mixing its runs in.
+    pub fn open(
+        path: &Path,
+        resume: bool,
+        kind: &str,
+        key: &serde_json::Value,
+    ) -> Result<(Self, LockedFile)> {
+        let mut lock = LockedFile::acquire(path, "the checkpoint", std::time::Duration::ZERO)?;
+        let bytes = match lock.read()? {
+            Some(bytes) if resume => bytes,
+            _ => return Ok((Self::new(kind, key), lock)),
+        };
         let c: Self = ciborium::from_reader(bytes.as_slice()).map_err(|e| {
             anyhow!(
                 "{} is not a checkpoint of `{kind}` this infimix can read ({e}); remove it to start anew",
@@ -118,14 +125,15 @@ impl<T: Serialize + DeserializeOwned> RunsCheckpoint<T> {
                 c.key
             );
         }
-        Ok(c)
+        Ok((c, lock))
     }
 
-    /// Writes the checkpoint atomically and durably.
-    pub fn save(&self, path: &Path) -> Result<()> {
+    /// Writes the checkpoint atomically and durably, under the lock that
+    /// [`RunsCheckpoint::open`] took.
+    pub fn save(&self, lock: &mut LockedFile) -> Result<()> {
         let mut buf = Vec::new();
         ciborium::into_writer(self, &mut buf)
             .map_err(|e| anyhow!("cannot write the checkpoint: {e}"))?;
-        write_bytes_durably(path, &buf)
+        lock.write(&buf)
     }
 }
