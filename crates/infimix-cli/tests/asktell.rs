@@ -448,6 +448,33 @@ fn run_files_configure_solve_and_init() {
         .success();
     assert_eq!(status_json(&state)["algorithm"], "dp-reps");
     assert_eq!(ask(&state).lines().count(), 40);
+    // solve honours the run file's [bounds] too: a box without Himmelblau's
+    // zeros, whose best point is its corner (1, 1).
+    fs::write(
+        &run,
+        "problem = \"himmelblau\"\nbudget = 2000\n[bounds]\nlower = [0.0, 0.0]\nupper = [1.0, 1.0]\n",
+    )
+    .unwrap();
+    let json = dir.path().join("boxed.json");
+    infimix()
+        .args(["solve", "--config"])
+        .arg(&run)
+        .arg("--json")
+        .arg(&json)
+        .assert()
+        .success();
+    let report: serde_json::Value = serde_json::from_slice(&fs::read(&json).unwrap()).unwrap();
+    let solutions = report["solutions"].as_array().unwrap();
+    assert!(!solutions.is_empty());
+    for sol in solutions {
+        for v in sol["x"].as_array().unwrap() {
+            let v = v.as_f64().unwrap();
+            assert!(
+                (0.0..=1.0).contains(&v),
+                "{sol} is outside the run file's box"
+            );
+        }
+    }
 }
 
 /// The iterations saved in a `solve --checkpoint` file and whether its run

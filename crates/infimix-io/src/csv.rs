@@ -361,6 +361,11 @@ mod tests {
             parse_rewards(b"1\n-2.5e3\n\n", "r.csv", 2).unwrap(),
             vec![1.0, -2500.0]
         );
+        // A byte-order mark, as in point files.
+        assert_eq!(
+            parse_rewards("\u{feff}1\n2\n".as_bytes(), "r.csv", 2).unwrap(),
+            vec![1.0, 2.0]
+        );
         for (text, needle) in [
             ("1\n", "1 rewards (the last on line 1) for the 2 points"),
             ("1\n2\n3\n", "line 3: more rewards"),

@@ -576,6 +576,19 @@ mod tests {
             ),
             (json!({"seed": "x"}), vec!["invalid type"]),
             (json!({"seed": 1u64 << 63}), vec!["above 2^63 - 1"]),
+            (
+                json!({"bounds": {"lower": [0.0], "upper": [1.0]},
+                       "algorithm": {"name": "dp-reps", "mixture": {"min_particles": 100_000}}}),
+                vec![
+                    "mixture.min_particles = 100000 needs",
+                    "lower mixture.min_particles",
+                ],
+            ),
+            (
+                json!({"bounds": {"lower": [0.0], "upper": [1.0]},
+                       "algorithm": {"name": "reps", "epsilon": 1e300}}),
+                vec!["epsilon = 1e300 is at least ln(N)"],
+            ),
             (json!({"budget": 0}), vec!["budget"]),
             (json!({"algorithm": {"name": 3}}), vec!["as a string"]),
         ] {
