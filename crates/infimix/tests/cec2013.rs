@@ -3,11 +3,14 @@
 //! (`benchmarks/reference/cec2013_reference.py`, whose output is
 //! `tests/data/cec2013_reference.csv`).
 //!
-//! The data files are read from `../shared/cec2013/data` beside the
-//! repository. Without them the data tests fail, unless the environment
-//! variable `INFIMIX_SKIP_CEC_DATA=1` is set, in which case they are skipped.
+//! The data files are read from the directory that `INFIMIX_CEC2013_DATA`
+//! names, else from `../shared/cec2013/data` beside the repository. Without
+//! them the data tests are skipped, each with a line on standard error that
+//! says how to supply them, unless `INFIMIX_REQUIRE_CEC_DATA=1` (which CI
+//! sets), in which case they fail.
 
 use std::collections::HashMap;
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use infimix::Error;
@@ -15,24 +18,30 @@ use infimix::metrics::niching::{ACCURACY_LEVELS, count_global_optima};
 use infimix::problems::Problem;
 use infimix::problems::cec2013::{Cec2013, N_PROBLEMS, basic_optima_file, data, info};
 
-const DATA_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/cec2013/data");
+const BESIDE_REPO: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/cec2013/data");
 
-/// The data directory, `None` when it is missing and the user asked to skip
-/// (`INFIMIX_SKIP_CEC_DATA=1`); a missing directory otherwise fails the test.
+/// The data directory, or `None` (and a visible line) when it is missing and
+/// not required.
 fn data_dir() -> Option<PathBuf> {
-    let dir = PathBuf::from(DATA_DIR);
+    let dir = std::env::var_os(data::DATA_ENV_VAR)
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(BESIDE_REPO));
     if dir.is_dir() {
         return Some(dir);
     }
-    if std::env::var("INFIMIX_SKIP_CEC_DATA").as_deref() == Ok("1") {
-        eprintln!("CEC 2013 data not found at {DATA_DIR}; skipped (INFIMIX_SKIP_CEC_DATA=1)");
-        return None;
-    }
-    panic!(
-        "the CEC 2013 data files were not found at {DATA_DIR} (expected beside the \
-         repository, in shared/cec2013/data); put them there, or set \
-         INFIMIX_SKIP_CEC_DATA=1 to skip the tests that need them"
+    let how = format!(
+        "the CEC 2013 data files were not found at {} (set {} to their directory, or put them \
+         in shared/cec2013/data beside the repository)",
+        dir.display(),
+        data::DATA_ENV_VAR
     );
+    if std::env::var("INFIMIX_REQUIRE_CEC_DATA").as_deref() == Ok("1") {
+        panic!("{how}; INFIMIX_REQUIRE_CEC_DATA=1 requires them");
+    }
+    // Straight to the terminal: the test harness captures eprintln! of a
+    // passing test.
+    let _ = writeln!(std::io::stderr(), "skipped: {how}");
+    None
 }
 
 /// Check values at x = (1, ..., 1) of the reference code.
