@@ -5,10 +5,12 @@
 use infimix::dpmm::concentration::Concentration;
 use infimix::dpmm::mixture::Mixture;
 use infimix::dpmm::vi::{ViFit, ViInit, ViMove, ViParams, ViState, fit_vi};
-use infimix::niw::NiwPrior;
+use infimix::niw::{BaseMeasure, NiwHyperprior, NiwPrior};
 use nalgebra::DMatrix;
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
+
+mod common;
 
 /// n points from an equal-weight mixture of isotropic Gaussians (sd `sd`) at
 /// `means`; returns (data, true labels).
@@ -487,6 +489,65 @@ fn merges_recover_ten_2d_and_four_4d_clusters() {
             let score = nmi(&f.labels, &truth);
             assert!(score > 0.99, "{what}: NMI {score}");
             assert_non_decreasing(&f.elbo, &what);
+        }
+    }
+}
+
+/// Data with a large common offset (two clusters 10 sd apart around 1e14, as
+/// Unix times in microseconds are) get the partition and, to rounding, the
+/// ELBO of the same data centred, for the learned prior (the CLI's default)
+/// and the fixed data prior: the fit works on the data minus their mean.
+/// Before, the sums sum_i r_ik x_i rounded at the scale of the offset: the
+/// labels held up to 1e15 here but the ELBO was 6% off at 1e15, and above
+/// 2e15 the two clusters were merged into one.
+#[test]
+fn a_large_common_offset_gives_the_fit_of_the_centred_data() {
+    let centred = common::offset_clusters(100, 1);
+    let params = ViParams::default();
+    let base = |x: &[f64], learned: bool| -> BaseMeasure {
+        if learned {
+            NiwHyperprior::from_data(x, 2, None).unwrap().into()
+        } else {
+            NiwPrior::from_data(x, 2, None).unwrap().into()
+        }
+    };
+    for learned in [true, false] {
+        let fit = |x: &[f64]| {
+            fit_vi(
+                base(x, learned),
+                x,
+                None,
+                &params,
+                &mut ChaCha8Rng::seed_from_u64(3),
+            )
+        };
+        let c = fit(&centred).unwrap();
+        assert_eq!(c.mixture.n_components(), 2);
+        for offset in common::OFFSETS {
+            let what = format!("learned prior {learned}, offset {offset:e}");
+            let f =
+                fit(&common::offset_by(&centred, offset)).unwrap_or_else(|e| panic!("{what}: {e}"));
+            assert_eq!(f.labels, c.labels, "{what}");
+            common::assert_close(
+                *f.elbo.last().unwrap(),
+                *c.elbo.last().unwrap(),
+                1e-5,
+                &what,
+            );
+            for (m, mc) in f.mixture.means().iter().zip(c.mixture.means()) {
+                for (a, b) in m.iter().zip(&mc) {
+                    assert!(
+                        (a - (b + offset)).abs() < 0.2,
+                        "{what}: mean {a} vs {b} + offset"
+                    );
+                }
+            }
+            for (a, b) in f.prior.mu_0().iter().zip(c.prior.mu_0()) {
+                assert!(
+                    (a - (b + offset)).abs() < 0.2,
+                    "{what}: mu_0 {a} vs {b} + offset"
+                );
+            }
         }
     }
 }

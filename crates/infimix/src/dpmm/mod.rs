@@ -1,11 +1,17 @@
 //! Dirichlet-process mixtures of Gaussians with a Normal-inverse-Wishart base
 //! measure: collapsed Gibbs sampling with split-merge moves, the concentration
 //! update of Escobar and West, and truncated variational inference.
+//!
+//! Both fits work on data far from the origin minus a reference point (their
+//! mean) and return locations in the data's frame, so that a large common
+//! offset (Unix times in microseconds) does not enter their rounding; data near
+//! the origin are fitted as they are (the module `shift`).
 
 pub(crate) mod categorical;
 pub mod concentration;
 pub mod gibbs;
 pub mod mixture;
+pub(crate) mod shift;
 pub mod vi;
 
 use crate::error::Result;

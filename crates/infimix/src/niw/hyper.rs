@@ -187,6 +187,22 @@ impl NiwHyperprior {
     pub fn dim(&self) -> usize {
         self.mu_0.len()
     }
+
+    /// The same hyperprior with mean mu_0 + sign * delta (`sign` is +1 or -1),
+    /// the rest kept bit for bit ([`NiwPrior::translated`]).
+    pub(crate) fn translated(&self, delta: &[f64], sign: f64) -> Result<Self> {
+        let mut h = self.clone();
+        for (m, &r) in h.mu_0.iter_mut().zip(delta) {
+            if r != 0.0 {
+                *m += sign * r;
+            }
+        }
+        if h.mu_0.iter().any(|v| !v.is_finite()) {
+            return Err(Error::param("the hyperprior's mean must be finite"));
+        }
+        Ok(h)
+    }
+
     /// The grid point the chain starts from.
     pub fn start(&self) -> HyperPoint {
         self.start
@@ -436,6 +452,15 @@ impl BaseMeasure {
             BaseMeasure::Fixed(p) => p.dim(),
             BaseMeasure::Learned(h) => h.dim(),
         }
+    }
+
+    /// The same base measure with its mean moved by sign * delta (`sign` is +1
+    /// or -1): the fits' change of frame ([`crate::dpmm`]'s reference point).
+    pub(crate) fn translated(self, delta: &[f64], sign: f64) -> Result<Self> {
+        Ok(match self {
+            BaseMeasure::Fixed(p) => BaseMeasure::Fixed(p.translated(delta, sign)?),
+            BaseMeasure::Learned(h) => BaseMeasure::Learned(h.translated(delta, sign)?),
+        })
     }
 
     /// The prior a fit starts from, and the hyperprior with its starting point if

@@ -45,6 +45,7 @@ mod stats;
 pub use cache::ClusterCache;
 pub use hyper::{BaseMeasure, HyperPoint, NiwHyperprior};
 pub use posterior::NiwPosterior;
+pub(crate) use prior::data_moments;
 pub use prior::{NiwParams, NiwPrior, check_data};
 pub use stats::WeightedStats;
 

@@ -146,6 +146,20 @@ impl NiwPrior {
         Self::new(self.mu_0, self.kappa_0, psi, self.nu_0)
     }
 
+    /// The same prior with mean mu_0 + sign * delta (`sign` is +1 or -1), for the
+    /// fits' change of frame ([`crate::dpmm`]'s reference point); everything but
+    /// mu_0 is kept as it is, bit for bit. An error if the mean overflows.
+    pub(crate) fn translated(&self, delta: &[f64], sign: f64) -> Result<Self> {
+        let mut p = self.clone();
+        for (m, &r) in p.mu_0.iter_mut().zip(delta) {
+            if r != 0.0 {
+                *m += sign * r;
+            }
+        }
+        check_finite("NIW prior mu_0 values", &p.mu_0)?;
+        Ok(p)
+    }
+
     /// The dimension d.
     pub fn dim(&self) -> usize {
         self.d
@@ -262,28 +276,68 @@ pub(super) fn mean_and_variance(
     d: usize,
     weights: Option<&[f64]>,
 ) -> Result<(Vec<f64>, Vec<f64>)> {
+    let (mean, mut var) = data_moments(data, d, weights)?;
+    for j in 0..d {
+        if !(var[j] > 0.0) {
+            var[j] = 1e-12 * (1.0 + mean[j] * mean[j]);
+        }
+    }
+    Ok((mean, var))
+}
+
+/// The weighted mean m_j and variance v_j = S_jj / W of every coordinate of the
+/// data (flat, n x d), after [`check_data`].
+///
+/// One weighted Welford pass (West 1979); for a coordinate far from the origin
+/// (|m_j| > 2^20 sqrt(v_j), the rule of the fits' reference point) a second
+/// pass over x_ij - m_j, whose subtraction is exact (the two are within a factor
+/// 2 of each other), gives m_j + mean(x_.j - m_j) and the variance about it: the
+/// first pass's running mean rounds at the scale of |m_j| each step, and around
+/// 1e15 that is the size of a spread of 1. Coordinates near the origin keep the
+/// one-pass values, bit for bit as before.
+pub(crate) fn data_moments(
+    data: &[f64],
+    d: usize,
+    weights: Option<&[f64]>,
+) -> Result<(Vec<f64>, Vec<f64>)> {
     let n = check_data(data, d, weights)?;
+    let w = |i: usize| weights.map_or(1.0, |w| w[i]);
     let mut stats = WeightedStats::new(d);
     for i in 0..n {
-        let w = weights.map_or(1.0, |w| w[i]);
-        stats.observe(&data[i * d..(i + 1) * d], w);
+        stats.observe(&data[i * d..(i + 1) * d], w(i));
     }
     if !(stats.weight() > 0.0) {
         return Err(Error::input(
             "the sample weights sum to zero; give at least one positive weight",
         ));
     }
-    let mean = stats.mean().to_vec();
-    let var = (0..d)
+    let mut mean = stats.mean().to_vec();
+    let mut var: Vec<f64> = (0..d)
+        .map(|j| stats.scatter()[j * d + j] / stats.weight())
+        .collect();
+    let far: Vec<f64> = (0..d)
         .map(|j| {
-            let var = stats.scatter()[j * d + j] / stats.weight();
-            if var > 0.0 {
-                var
+            if mean[j].abs() > crate::dpmm::shift::FAR * var[j].sqrt() {
+                mean[j]
             } else {
-                1e-12 * (1.0 + mean[j] * mean[j])
+                0.0
             }
         })
         .collect();
+    if far.iter().any(|&r| r != 0.0) {
+        let mut second = WeightedStats::new(d);
+        let mut y = vec![0.0; d];
+        for i in 0..n {
+            for j in 0..d {
+                y[j] = data[i * d + j] - far[j];
+            }
+            second.observe(&y, w(i));
+        }
+        for j in (0..d).filter(|&j| far[j] != 0.0) {
+            mean[j] = far[j] + second.mean()[j];
+            var[j] = second.scatter()[j * d + j] / second.weight();
+        }
+    }
     Ok((mean, var))
 }
 
@@ -445,6 +499,30 @@ mod tests {
         assert!(e.to_string().contains("1 weights for 2 points"), "{e}");
         assert!(check_data(&[1.0, 2.0], 1, Some(&[0.0, 0.0])).is_err());
         assert!(check_data(&[1.0, 2.0], 1, Some(&[1.0, -1.0])).is_err());
+    }
+
+    #[test]
+    fn moments_far_from_the_origin_are_those_of_the_centred_data() {
+        // Multiples of 1/8 around 1e15: x + 1e15 is exact, so the moments must
+        // be those of x (the one-pass running mean rounds by 0.06 a step there).
+        let x: Vec<f64> = pts().iter().map(|v| (v * 8.0).round() / 8.0).collect();
+        let far: Vec<f64> = x.iter().map(|v| v + 1e15).collect();
+        let w = [1.0, 2.0, 0.5, 1.5, 3.0];
+        let (m, v) = data_moments(&x, 2, Some(&w)).unwrap();
+        let (mf, vf) = data_moments(&far, 2, Some(&w)).unwrap();
+        for j in 0..2 {
+            assert!(
+                (mf[j] - (m[j] + 1e15)).abs() <= 0.125,
+                "{} vs {}",
+                mf[j],
+                m[j]
+            );
+            assert_relative_eq!(vf[j], v[j], max_relative = 1e-13);
+        }
+        // Near the origin the one pass is kept, bit for bit.
+        let s = WeightedStats::from_points(&x, 2, Some(&w));
+        assert_eq!(m, s.mean());
+        assert_eq!(v[1], s.scatter()[3] / s.weight());
     }
 
     #[test]

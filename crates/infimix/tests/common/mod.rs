@@ -95,3 +95,43 @@ pub fn every_name() -> Vec<String> {
         .map(|a| a.form.replace(":K", ":3"))
         .collect()
 }
+
+/// Offsets of the data of [`offset_clusters`], up to Unix times in
+/// microseconds (1e15 is below 2^50, where f64 still resolves 1/8).
+pub const OFFSETS: [f64; 5] = [1e6, 1e9, 1e12, 1e14, 1e15];
+
+/// Two 2-D clusters of `n` points each, standard deviation 1, their means 10
+/// apart, centred on the origin: the "centred data" of the offset tests. Every
+/// coordinate is a multiple of 1/8, so that `offset + x` is exact for every
+/// offset of [`OFFSETS`] and the shifted data minus the offset is this data to
+/// the last bit: the offset data carry exactly the same information.
+pub fn offset_clusters(n: usize, seed: u64) -> Vec<f64> {
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, StandardNormal};
+    let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(seed);
+    let mut x = Vec::with_capacity(4 * n);
+    for centre in [-5.0, 5.0] {
+        for _ in 0..n {
+            let z0: f64 = StandardNormal.sample(&mut rng);
+            let z1: f64 = StandardNormal.sample(&mut rng);
+            x.push(((centre + z0) * 8.0).round() / 8.0);
+            x.push((z1 * 8.0).round() / 8.0);
+        }
+    }
+    x
+}
+
+/// `x + offset`, checked to be exact (`(x + offset) - offset == x`).
+pub fn offset_by(x: &[f64], offset: f64) -> Vec<f64> {
+    let y: Vec<f64> = x.iter().map(|v| v + offset).collect();
+    assert!(y.iter().zip(x).all(|(a, b)| a - offset == *b));
+    y
+}
+
+/// |a - b| <= tol (|a| + |b|) / 2, with a message.
+pub fn assert_close(a: f64, b: f64, tol: f64, what: &str) {
+    assert!(
+        (a - b).abs() <= tol * 0.5 * (a.abs() + b.abs()),
+        "{what}: {a} vs {b}"
+    );
+}

@@ -109,7 +109,7 @@ pub fn fit_gibbs_observed<R: Rng + ?Sized>(
     let (sampler, init) = (params.sampler.clone(), &params.init);
     let mut s = GibbsSampler::new(prior, data, weights, sampler, init, rng)?;
     let keep = |s: &GibbsSampler| {
-        let prior = s.prior().clone();
+        let prior = s.prior().into_owned();
         Ok((
             s.labels(),
             s.mixture()?,

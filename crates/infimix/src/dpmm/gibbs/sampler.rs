@@ -20,11 +20,13 @@ use crate::dist::mvnormal::MvNormal;
 use crate::dpmm::categorical::{LazyCategorical, sample_log_categorical};
 use crate::dpmm::checked_weights;
 use crate::dpmm::mixture::Mixture;
+use crate::dpmm::shift::Shift;
 use crate::error::Result;
 use crate::niw::{BaseMeasure, ClusterCache, HyperPoint, NiwHyperprior, NiwPrior, WeightedStats};
 use crate::special::ln_gamma;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
+use std::borrow::Cow;
 
 /// What one sweep did.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -43,12 +45,22 @@ pub struct SweepStats {
 
 /// The Gibbs sampler's state: data, weights, labels and per-cluster caches.
 /// A state machine: each [`sweep`](Self::sweep) is one `&mut self` step.
+///
+/// Data far from the origin are sampled in a centred frame, y_i = x_i - r, under
+/// the prior moved with them (mean mu_0 - r), which is exact in exact arithmetic
+/// and keeps the caches' rounding at the scale of the spread (see
+/// `dpmm::shift`); [`prior`](Self::prior) and [`mixture`](Self::mixture) are in
+/// the data's frame. Data near the origin (r = 0) are sampled as they are.
 #[derive(Debug, Clone)]
 pub struct GibbsSampler {
+    /// The prior in the sampler's frame (mean mu_0 - r).
     prior: NiwPrior,
+    /// The reference point r subtracted from the data.
+    shift: Shift,
     params: GibbsParams,
     d: usize,
     n: usize,
+    /// The points in the sampler's frame, x_i - r.
     data: Vec<f64>,
     weights: Vec<f64>,
     /// Points that take part in sampling (weight > 0).
@@ -88,6 +100,10 @@ impl GibbsSampler {
     /// optional weights (>= 0, finite, not all zero) and a starting partition.
     /// The base measure is a fixed [`NiwPrior`] or a [`NiwHyperprior`], whose
     /// hyperparameters are then resampled after every sweep.
+    ///
+    /// Data far from the origin are centred first (the reference point of
+    /// `dpmm::shift`: the data mean in every coordinate whose mean exceeds 2^20
+    /// standard deviations); this changes nothing but rounding.
     pub fn new<R: Rng + ?Sized>(
         base: impl Into<BaseMeasure>,
         data: &[f64],
@@ -96,10 +112,30 @@ impl GibbsSampler {
         init: &Init,
         rng: &mut R,
     ) -> Result<Self> {
+        Self::build(base.into(), data, weights, params, init, rng, true)
+    }
+
+    /// [`new`](Self::new), with the data centred when they are far from the
+    /// origin only if `centre` (the burn-in on a subsample gets points and a
+    /// prior already in its parent's frame, and must stay in it).
+    fn build<R: Rng + ?Sized>(
+        base: BaseMeasure,
+        data: &[f64],
+        weights: Option<&[f64]>,
+        params: GibbsParams,
+        init: &Init,
+        rng: &mut R,
+        centre: bool,
+    ) -> Result<Self> {
         params.validate()?;
-        let (prior, hyper) = base.into().start()?;
-        let d = prior.dim();
+        let d = base.dim();
         let (n, weights) = checked_weights(data, d, weights)?;
+        let shift = if centre {
+            Shift::of_data(data, d, &weights)?
+        } else {
+            Shift::none()
+        };
+        let (prior, hyper) = shift.centre_base(base)?.start()?;
         let active_points: Vec<usize> = (0..n).filter(|&i| weights[i] > 0.0).collect();
         let mut s = GibbsSampler {
             alpha: params.concentration.initial(),
@@ -107,7 +143,8 @@ impl GibbsSampler {
             params,
             d,
             n,
-            data: data.to_vec(),
+            data: shift.centre(data).into_owned(),
+            shift,
             weights,
             active_points,
             labels: vec![NONE; n],
@@ -149,8 +186,13 @@ impl GibbsSampler {
     pub fn sweeps_done(&self) -> usize {
         self.sweeps_done
     }
-    /// The prior (when it is learned, the prior at the current hyperparameters).
-    pub fn prior(&self) -> &NiwPrior {
+    /// The prior (when it is learned, the prior at the current hyperparameters),
+    /// in the data's frame.
+    pub fn prior(&self) -> Cow<'_, NiwPrior> {
+        self.shift.restore_prior(&self.prior)
+    }
+    /// The prior in the sampler's frame (mean mu_0 - r), which the sampling uses.
+    fn centred_prior(&self) -> &NiwPrior {
         &self.prior
     }
     /// The current hyperparameters (c, g, kappa_0) when the prior is learned
@@ -492,7 +534,7 @@ impl GibbsSampler {
             map[k] = r;
         }
         let mixture = if self.active_points.len() < self.n {
-            self.mixture().ok()
+            self.mixture_in(&Shift::none()).ok()
         } else {
             None
         };
@@ -522,8 +564,15 @@ impl GibbsSampler {
 
     /// The fitted mixture of the current state: one Gaussian per occupied cluster,
     /// weight W_k / W, mean mu_n and the posterior expected covariance (or mode when
-    /// the mean does not exist), in the order of [`labels`](Self::labels).
+    /// the mean does not exist), in the order of [`labels`](Self::labels), in
+    /// the data's frame.
     pub fn mixture(&self) -> Result<Mixture> {
+        self.mixture_in(&self.shift)
+    }
+
+    /// [`mixture`](Self::mixture) with its means restored by `shift` (the
+    /// sampler's own for the data's frame, none for the sampler's).
+    fn mixture_in(&self, shift: &Shift) -> Result<Mixture> {
         let order = self.cluster_order();
         let total: f64 = order.iter().map(|&k| self.slots[k].weight).sum();
         let mut weights = Vec::with_capacity(order.len());
@@ -535,7 +584,7 @@ impl GibbsSampler {
             covs.push(post.expected_covariance());
             means.push(post.mu_n);
         }
-        Mixture::new(weights, means, covs)
+        shift.mixture(weights, means, covs)
     }
 }
 

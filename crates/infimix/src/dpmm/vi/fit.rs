@@ -125,7 +125,7 @@ impl ViState {
             components: st.active_components(),
             responsibilities: st.take_responsibilities(),
             trace,
-            prior: st.prior().clone(),
+            prior: st.prior().into_owned(),
             hyperparameters: st.hyperparameters(),
         })
     }

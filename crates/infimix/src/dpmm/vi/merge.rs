@@ -98,7 +98,7 @@ impl ViState {
         let gauss: Vec<(Vec<f64>, nalgebra::DMatrix<f64>, f64)> = active
             .iter()
             .map(|&k| {
-                let p = &self.posteriors()[k];
+                let p = &self.centred_posteriors()[k];
                 let cov = p.expected_covariance();
                 let ld = Cholesky::from_matrix(&cov)?.log_det();
                 Ok((p.mu_n.clone(), cov, ld))

@@ -11,11 +11,13 @@ use super::params::ViParams;
 use crate::dpmm::checked_weights;
 use crate::dpmm::concentration::Concentration;
 use crate::dpmm::mixture::Mixture;
+use crate::dpmm::shift::Shift;
 use crate::error::{Error, Result};
 use crate::linalg::Cholesky;
 use crate::niw::{BaseMeasure, HyperPoint, NiwHyperprior, NiwPosterior, NiwPrior};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
+use std::borrow::Cow;
 
 /// What one iteration did.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -91,9 +93,19 @@ struct ComponentTerms {
 /// The state of variational inference: data, weights, q(z), q(v), q(theta),
 /// q(alpha) and the ELBO trace. A state machine: each [`step`](Self::step) is one
 /// `&mut self` iteration.
+///
+/// Data far from the origin are fitted in a centred frame, y_i = x_i - r, under
+/// the prior moved with them (mean mu_0 - r), which is exact in exact arithmetic
+/// and keeps the sums sum_i w_i r_ik y_i at the scale of the spread (see
+/// `dpmm::shift`); [`prior`](Self::prior), [`posteriors`](Self::posteriors) and
+/// [`mixture`](Self::mixture) are in the data's frame. Data near the origin
+/// (r = 0) are fitted as they are.
 #[derive(Debug, Clone)]
 pub struct ViState {
+    /// The prior in the fit's frame (mean mu_0 - r).
     prior: NiwPrior,
+    /// The reference point r subtracted from the data.
+    shift: Shift,
     /// The hyperprior and the current grid point when the prior is learned;
     /// `prior` is then the prior at that point.
     hyper: Option<(NiwHyperprior, HyperPoint)>,
@@ -103,6 +115,7 @@ pub struct ViState {
     d: usize,
     n: usize,
     t: usize,
+    /// The points in the fit's frame, x_i - r.
     data: Vec<f64>,
     weights: Vec<f64>,
     total_weight: f64,
@@ -124,9 +137,12 @@ impl ViState {
         rng: &mut R,
     ) -> Result<Self> {
         params.validate()?;
-        let (prior, hyper) = base.into().start()?;
-        let d = prior.dim();
+        let base = base.into();
+        let d = base.dim();
         let (n, weights) = checked_weights(data, d, weights)?;
+        let shift = Shift::of_data(data, d, &weights)?;
+        let (prior, hyper) = shift.centre_base(base)?.start()?;
+        let data = shift.centre(data);
         let total_weight: f64 = weights.iter().sum();
         if !(total_weight > 0.0 && total_weight.is_finite()) {
             return Err(Error::input(format!(
@@ -134,7 +150,7 @@ impl ViState {
             )));
         }
         let t = params.truncation;
-        let resp = initial_responsibilities(&params.init, &prior, data, &weights, t, rng)?;
+        let resp = initial_responsibilities(&params.init, &prior, &data, &weights, t, rng)?;
         let empty = empty_posterior(&prior);
         let alpha0 = params.concentration.initial();
         let (alpha_shape, alpha_rate) = match params.concentration {
@@ -148,7 +164,8 @@ impl ViState {
             d,
             n,
             t,
-            data: data.to_vec(),
+            data: data.into_owned(),
+            shift,
             weights,
             total_weight,
             q: Factors {
@@ -255,9 +272,10 @@ impl ViState {
         }
     }
 
-    /// The prior (when it is learned, the prior at the current hyperparameters).
-    pub fn prior(&self) -> &NiwPrior {
-        &self.prior
+    /// The prior (when it is learned, the prior at the current hyperparameters),
+    /// in the data's frame.
+    pub fn prior(&self) -> Cow<'_, NiwPrior> {
+        self.shift.restore_prior(&self.prior)
     }
 
     /// Starts the hyperparameter updates of a learned prior; returns whether there
@@ -322,8 +340,12 @@ impl ViState {
         &self.q.nk
     }
     /// q(theta_k) = NIW(mu_k', kappa_k, Psi_k, nu_k), as of the last iteration
-    /// (the prior before the first).
-    pub fn posteriors(&self) -> &[NiwPosterior] {
+    /// (the prior before the first), in the data's frame.
+    pub fn posteriors(&self) -> Cow<'_, [NiwPosterior]> {
+        self.shift.restore_posteriors(&self.q.posteriors)
+    }
+    /// [`posteriors`](Self::posteriors) in the fit's frame (means mu_k' - r).
+    pub(super) fn centred_posteriors(&self) -> &[NiwPosterior] {
         &self.q.posteriors
     }
     /// The parameters (gamma_k1, gamma_k2) of q(v_k) for k < T - 1.
@@ -379,8 +401,15 @@ impl ViState {
 
     /// The fitted mixture: the [active components](Self::active_components), with
     /// weights E\[pi_k\] renormalised over them, means mu_k' and covariances the
-    /// expectation Psi_k / (nu_k - d - 1) under q (the mode when it does not exist).
+    /// expectation Psi_k / (nu_k - d - 1) under q (the mode when it does not exist),
+    /// in the data's frame.
     pub fn mixture(&self) -> Result<Mixture> {
+        self.mixture_in(&self.shift)
+    }
+
+    /// [`mixture`](Self::mixture) with its means restored by `shift` (the
+    /// state's own for the data's frame, none for the fit's).
+    fn mixture_in(&self, shift: &Shift) -> Result<Mixture> {
         let keep = self.active_components();
         let ew = self.expected_weights();
         let weights = keep.iter().map(|&k| ew[k]).collect();
@@ -392,7 +421,7 @@ impl ViState {
             .iter()
             .map(|&k| self.q.posteriors[k].expected_covariance())
             .collect();
-        Mixture::new(weights, means, covs)
+        shift.mixture(weights, means, covs)
     }
 
     /// Labels 0..K-1 in the order of [`mixture`](Self::mixture): each point's most
@@ -400,7 +429,7 @@ impl ViState {
     /// responsibility for every active component is labelled by the mixture.
     pub fn labels(&self) -> Result<Vec<usize>> {
         let keep = self.active_components();
-        let mixture = self.mixture()?;
+        let mixture = self.mixture_in(&Shift::none())?;
         let t = self.t;
         Ok((0..self.n)
             .map(|i| {

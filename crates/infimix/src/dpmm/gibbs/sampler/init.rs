@@ -105,15 +105,17 @@ impl GibbsSampler {
         }
         let base = match &self.hyper {
             Some((hp, _)) => BaseMeasure::Learned(hp.clone()),
-            None => BaseMeasure::Fixed(self.prior().clone()),
+            None => BaseMeasure::Fixed(self.centred_prior().clone()),
         };
-        let mut sub = GibbsSampler::new(
+        // The subsample and the prior are in this sampler's frame already.
+        let mut sub = GibbsSampler::build(
             base,
             &sub_data,
             Some(&sub_weights),
             self.params().clone(),
             &Init::Sequential,
             rng,
+            false,
         )?;
         for _ in 0..sweeps {
             sub.sweep(rng)?;

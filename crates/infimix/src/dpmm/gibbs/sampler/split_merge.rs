@@ -54,7 +54,7 @@ impl SplitMerge {
     ) -> SplitMergeStats {
         let r = self
             .scratch
-            .get_or_insert_with(|| Box::new(Restricted::new(s.prior())));
+            .get_or_insert_with(|| Box::new(Restricted::new(s.centred_prior())));
         let mut stats = SplitMergeStats::default();
         for _ in 0..s.params().split_merge.proposals_per_sweep {
             propose_one(s, r, rng, &mut stats);
@@ -128,7 +128,7 @@ fn restricted_scan<R: Rng + ?Sized>(
     want_q: bool,
     rng: &mut R,
 ) -> f64 {
-    let prior = s.prior();
+    let prior = s.centred_prior();
     let (diff, work) = (&mut r.diff, &mut r.work);
     let mut log_q = 0.0;
     for m in 0..r.members.len() {
@@ -202,7 +202,7 @@ fn restricted_scan<R: Rng + ?Sized>(
 /// restricted scan's probability q enters the acceptance ratio. A launch near a
 /// sensible split needs fewer intermediate scans to propose one.
 fn launch(s: &GibbsSampler, i: usize, j: usize, r: &mut Restricted) {
-    let (prior, weights) = (s.prior(), s.weights());
+    let (prior, weights) = (s.centred_prior(), s.weights());
     let (xi, xj) = (s.point(i), s.point(j));
     r.stats_a.clear();
     r.stats_b.clear();
@@ -270,7 +270,7 @@ fn propose_one<R: Rng + ?Sized>(
         None
     } else {
         let ln_u = rng.random::<f64>().ln();
-        let (a, b, prior) = (s.cluster(ci), s.cluster(cj), s.prior());
+        let (a, b, prior) = (s.cluster(ci), s.cluster(cj), s.centred_prior());
         let union = a.log_marginal_of_union(b, prior, &mut r.psi_work);
         let bound = union.map(|lm_union| {
             -ln_alpha + ln_gamma(a.weight + b.weight) - ln_gamma(a.weight) - ln_gamma(b.weight)
@@ -303,7 +303,7 @@ fn propose_one<R: Rng + ?Sized>(
         None => {
             stats.splits_proposed += 1;
             let log_q = restricted_scan(s, r, None, true, rng);
-            let (whole, prior) = (s.cluster(ci), s.prior());
+            let (whole, prior) = (s.cluster(ci), s.centred_prior());
             let log_ratio = ln_alpha + ln_gamma(r.a.weight) + ln_gamma(r.b.weight)
                 - ln_gamma(whole.weight)
                 + r.a.log_marginal(prior)
@@ -330,7 +330,7 @@ fn propose_one<R: Rng + ?Sized>(
             original.extend(r.members.iter().map(|&k| s.slot_of(k) == ci));
             let log_q = restricted_scan(s, r, Some(&original), true, rng);
             r.original = original;
-            let (a, b, prior) = (s.cluster(ci), s.cluster(cj), s.prior());
+            let (a, b, prior) = (s.cluster(ci), s.cluster(cj), s.centred_prior());
             // The bound from the posteriors when it exists; otherwise (rounding made
             // the union's scale matrix indefinite) from the merged points.
             let bound = bound.unwrap_or_else(|| {

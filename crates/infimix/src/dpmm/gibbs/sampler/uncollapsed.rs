@@ -66,7 +66,8 @@ impl GibbsSampler {
 
     /// The uncollapsed sampler's current component parameters theta_k as a
     /// mixture, weighted by the clusters' label weights (counts under
-    /// [`Weighting::StatisticsOnly`]), in the order of [`labels`](Self::labels).
+    /// [`Weighting::StatisticsOnly`]), in the order of [`labels`](Self::labels),
+    /// in the data's frame.
     /// Errors for the collapsed sampler, which keeps no theta.
     pub fn sampled_mixture(&self) -> Result<Mixture> {
         if self.params.variant != Variant::Uncollapsed {
@@ -89,6 +90,6 @@ impl GibbsSampler {
             means.push(theta.mean().to_vec());
             covs.push(theta.covariance());
         }
-        Mixture::new(weights, means, covs)
+        self.shift.mixture(weights, means, covs)
     }
 }
