@@ -343,3 +343,54 @@ fn a_large_common_offset_gives_the_partition_of_the_centred_data() {
         }
     }
 }
+
+/// Data too large for the fit's arithmetic and weights whose sum overflows get
+/// errors that say what to change, whichever prior the fit is given.
+#[test]
+fn overflowing_data_and_weights_get_errors_that_say_what_to_change() {
+    let x: Vec<f64> = common::offset_clusters(10, 2)
+        .iter()
+        .map(|v| v * 1e199 + 1e200)
+        .collect();
+    let params = GibbsFitParams::default();
+    let mut rng = ChaCha8Rng::seed_from_u64(0);
+    // The default priors (before: "Psi_0 contains +infinity" and "the
+    // hyperprior's shape D must be finite and positive").
+    for e in [
+        NiwPrior::from_data(&x, 2, None).unwrap_err(),
+        NiwHyperprior::from_data(&x, 2, None).unwrap_err(),
+        fit_gibbs(NiwPrior::thesis(2).unwrap(), &x, None, &params, &mut rng).unwrap_err(),
+    ] {
+        let e = e.to_string();
+        assert!(
+            e.contains("coordinate 0") && e.contains("rescale the data"),
+            "{e}"
+        );
+        assert!(e.contains("divide every value by 1e200"), "{e}");
+    }
+    // Weights of 1e308 (before: "mixture weights sum to zero").
+    let (x, _) = three_clusters(3);
+    let w = vec![1e308; x.len() / 2];
+    for e in [
+        NiwPrior::from_data(&x, 2, Some(&w)).unwrap_err(),
+        fit_gibbs(
+            NiwPrior::thesis(2).unwrap(),
+            &x,
+            Some(&w),
+            &params,
+            &mut rng,
+        )
+        .unwrap_err(),
+    ] {
+        let e = e.to_string();
+        assert!(e.contains("weights sum to more than f64 can hold"), "{e}");
+        assert!(e.contains("--relative-weights"), "{e}");
+    }
+    // Rescaled as relative weights they fit like unit weights.
+    let rel = infimix::dpmm::relative_weights(&w);
+    assert!(
+        rel.iter().all(|&v| (v - 1.0).abs() < 1e-12),
+        "{:?}",
+        &rel[..3]
+    );
+}

@@ -551,3 +551,23 @@ fn a_large_common_offset_gives_the_fit_of_the_centred_data() {
         }
     }
 }
+
+/// Weights whose sum overflows get an error that says what to change (before:
+/// "the sample weights sum to inf"), and so do data whose variance overflows.
+#[test]
+fn overflowing_weights_and_data_get_errors_that_say_what_to_change() {
+    let (data, _) = blobs(60, &three_2d(), 1.0, 41);
+    let prior = NiwPrior::thesis(2).unwrap();
+    let p = ViParams::default();
+    let mut rng = ChaCha8Rng::seed_from_u64(0);
+    let w = vec![1e308; 60];
+    let e = fit_vi(prior.clone(), &data, Some(&w), &p, &mut rng)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("weights sum to more than f64 can hold"), "{e}");
+    let huge: Vec<f64> = data.iter().map(|v| v * 1e199).collect();
+    let e = fit_vi(prior, &huge, None, &p, &mut rng)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("rescale the data"), "{e}");
+}

@@ -145,7 +145,8 @@ impl From<Mixture> for MixtureParams {
 
 impl Mixture {
     /// A checked mixture: at least one component, weights finite, >= 0 and not all
-    /// zero (they are renormalised to sum 1), means of one dimension, covariances
+    /// zero (they are renormalised to sum 1, by way of the largest when their sum
+    /// overflows), means of one dimension, covariances
     /// symmetric positive definite.
     pub fn new(
         weights: Vec<f64>,
@@ -167,9 +168,19 @@ impl Mixture {
         if weights.iter().any(|w| *w < 0.0) {
             return Err(Error::input("mixture weights must be >= 0"));
         }
-        let total: f64 = weights.iter().sum();
+        let mut total: f64 = weights.iter().sum();
+        let mut weights = weights;
+        if total.is_infinite() {
+            // Finite weights whose sum overflows (1e308 each): only their ratios
+            // count, so divide by the largest first.
+            let max = weights.iter().fold(0.0f64, |a, &w| a.max(w));
+            weights.iter_mut().for_each(|w| *w /= max);
+            total = weights.iter().sum();
+        }
         if !(total > 0.0) {
-            return Err(Error::input("mixture weights sum to zero"));
+            return Err(Error::input(
+                "mixture weights sum to zero; give at least one positive weight",
+            ));
         }
         let d = means[0].len();
         let mut components = Vec::with_capacity(weights.len());
@@ -300,6 +311,18 @@ mod tests {
             vec![DMatrix::identity(2, 2), DMatrix::identity(2, 2) * 2.0],
         )
         .unwrap()
+    }
+
+    #[test]
+    fn weights_whose_sum_overflows_keep_their_ratios() {
+        let m = Mixture::new(
+            vec![0.5e308, 1.5e308],
+            vec![vec![0.0, 0.0], vec![5.0, 5.0]],
+            vec![DMatrix::identity(2, 2), DMatrix::identity(2, 2) * 2.0],
+        )
+        .unwrap();
+        assert_relative_eq!(m.weights()[0], 0.25, max_relative = 1e-15);
+        assert_relative_eq!(m.weights()[1], 0.75, max_relative = 1e-15);
     }
 
     #[test]

@@ -57,10 +57,19 @@ pub fn weight_scale_warning(weights: &[f64]) -> Option<String> {
 
 /// Relative weights rescaled to multiplicities that sum to the number of points
 /// with positive weight (their ratios, which are all relative weights say, kept).
-/// Weights that sum to zero are returned as they are (the fit reports them).
+/// Weights whose sum overflows (1e308 each) are divided by the largest first.
+/// Weights that sum to zero, or are not finite, are returned as they are (the
+/// fit reports them).
 pub fn relative_weights(weights: &[f64]) -> Vec<f64> {
-    let total: f64 = weights.iter().sum();
+    let mut total: f64 = weights.iter().sum();
     let n = weights.iter().filter(|&&w| w > 0.0).count();
+    let finite = weights.iter().all(|w| w.is_finite());
+    if total.is_infinite() && finite {
+        let max = weights.iter().fold(0.0f64, |a, &w| a.max(w));
+        let scaled: Vec<f64> = weights.iter().map(|w| w / max).collect();
+        total = scaled.iter().sum();
+        return scaled.iter().map(|w| w * n as f64 / total).collect();
+    }
     if !(total > 0.0 && total.is_finite()) {
         return weights.to_vec();
     }
@@ -83,5 +92,10 @@ mod tests {
         assert!(weight_scale_warning(&relative_weights(&w)).is_none());
         assert!(weight_scale_warning(&[1.0, 2.0, 0.5]).is_none());
         assert!(weight_scale_warning(&[0.0, 0.0]).is_none());
+        // Weights whose sum overflows keep their ratios.
+        assert_eq!(
+            relative_weights(&[1e308, 1e308, 0.5e308]),
+            vec![1.2, 1.2, 0.6]
+        );
     }
 }

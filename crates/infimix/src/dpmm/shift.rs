@@ -64,7 +64,8 @@ impl Shift {
     }
 
     /// The reference point of the data (flat, n x d) with these weights, by the
-    /// rule of the [module docs](self); errors as [`data_moments`] does.
+    /// rule of the [module docs](self); errors as [`data_moments`] does (data
+    /// whose variance overflows, weights that sum to zero or overflow).
     pub(crate) fn of_data(data: &[f64], d: usize, weights: &[f64]) -> Result<Self> {
         let (mean, var) = data_moments(data, d, Some(weights))?;
         let r: Vec<f64> = mean

@@ -271,6 +271,7 @@ impl NiwPrior {
 
 /// The weighted mean and per-coordinate variance of the data (a coordinate of
 /// zero variance gets 1e-12 (1 + mean^2) so that priors built on it stay proper).
+/// Errors as [`data_moments`] does, and when that floor overflows.
 pub(super) fn mean_and_variance(
     data: &[f64],
     d: usize,
@@ -280,6 +281,9 @@ pub(super) fn mean_and_variance(
     for j in 0..d {
         if !(var[j] > 0.0) {
             var[j] = 1e-12 * (1.0 + mean[j] * mean[j]);
+            if !var[j].is_finite() {
+                return Err(too_large(data, d, j));
+            }
         }
     }
     Ok((mean, var))
@@ -295,6 +299,9 @@ pub(super) fn mean_and_variance(
 /// first pass's running mean rounds at the scale of |m_j| each step, and around
 /// 1e15 that is the size of a spread of 1. Coordinates near the origin keep the
 /// one-pass values, bit for bit as before.
+///
+/// An error that says to rescale the data when a variance overflows (data near
+/// 1e200, say: the square of their spread is not a finite f64).
 pub(crate) fn data_moments(
     data: &[f64],
     d: usize,
@@ -338,7 +345,26 @@ pub(crate) fn data_moments(
             var[j] = second.scatter()[j * d + j] / second.weight();
         }
     }
+    if let Some(j) = (0..d).find(|&j| !var[j].is_finite()) {
+        return Err(too_large(data, d, j));
+    }
     Ok((mean, var))
+}
+
+/// The error for coordinate j of data too large for the variance to be a
+/// finite f64: it names the largest value and a power of ten to divide by.
+fn too_large(data: &[f64], d: usize, j: usize) -> Error {
+    let max = data
+        .iter()
+        .skip(j)
+        .step_by(d)
+        .fold(0.0f64, |a, v| a.max(v.abs()));
+    let scale = max.log10().floor();
+    Error::input(format!(
+        "coordinate {j} of the data is too large for the fit's arithmetic: its variance \
+         overflows f64 (values up to {max:.3e} in magnitude); rescale the data, e.g. divide \
+         every value by 1e{scale}, and scale the fitted means and covariances back"
+    ))
 }
 
 /// Validates a flat data buffer of n points of dimension d (and optional weights);
@@ -378,10 +404,21 @@ pub fn check_data(data: &[f64], d: usize, weights: Option<&[f64]>) -> Result<usi
                 w[i]
             )));
         }
-        if !(w.iter().sum::<f64>() > 0.0) {
+        let total: f64 = w.iter().sum();
+        if !(total > 0.0) {
             return Err(Error::input(
                 "the sample weights sum to zero; give at least one positive weight",
             ));
+        }
+        if !total.is_finite() {
+            let max = w.iter().fold(0.0f64, |a, &v| a.max(v));
+            return Err(Error::input(format!(
+                "the sample weights sum to more than f64 can hold (the largest is {max:e}); \
+                 weights are multiplicities, so rescale them, e.g. divide them by the \
+                 largest (if only their ratios matter, `infimix cluster --relative-weights` or \
+                 `infimix.relative_weights(w)` in Python rescale them to sum to the number \
+                 of points)"
+            )));
         }
     }
     Ok(n)
@@ -523,6 +560,21 @@ mod tests {
         let s = WeightedStats::from_points(&x, 2, Some(&w));
         assert_eq!(m, s.mean());
         assert_eq!(v[1], s.scatter()[3] / s.weight());
+    }
+
+    #[test]
+    fn overflows_are_errors_that_say_what_to_change() {
+        let big: Vec<f64> = pts().iter().map(|v| v * 1e199 + 1e200).collect();
+        let e = NiwPrior::from_data(&big, 2, None).unwrap_err().to_string();
+        assert!(
+            e.contains("rescale the data") && e.contains("by 1e200"),
+            "{e}"
+        );
+        // A constant coordinate whose floor 1e-12 (1 + mean^2) overflows.
+        let e = NiwPrior::from_data(&[1e170, 1.0, 1e170, 2.0], 2, None).unwrap_err();
+        assert!(e.to_string().contains("coordinate 0"), "{e}");
+        let e = check_data(&[1.0, 2.0], 1, Some(&[1e308, 1e308])).unwrap_err();
+        assert!(e.to_string().contains("more than f64 can hold"), "{e}");
     }
 
     #[test]
