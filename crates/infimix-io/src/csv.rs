@@ -1,8 +1,10 @@
-//! CSV files: points and weights read with line-numbered errors, rewards read
-//! one per line, points and labels written (atomically, [`crate::write`]).
+//! CSV files: points and weights read (from files or bytes) with line-numbered
+//! errors, rewards read one per line, points and labels written (atomically,
+//! [`crate::write`]).
 
 use crate::write::write_bytes;
 use anyhow::{Context as _, Result, anyhow, bail};
+use std::io::Read;
 use std::path::Path;
 
 /// Points read from a CSV file: n rows of d numbers.
@@ -25,15 +27,19 @@ impl Points {
     }
 }
 
-fn reader(path: &Path) -> Result<csv::Reader<std::fs::File>> {
-    let file =
-        std::fs::File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
-    Ok(csv::ReaderBuilder::new()
+fn reader<R: Read>(input: R) -> csv::Reader<R> {
+    csv::ReaderBuilder::new()
         .has_headers(false)
         .flexible(true)
         .trim(csv::Trim::All)
         .comment(Some(b'#'))
-        .from_reader(file))
+        .from_reader(input)
+}
+
+fn open(path: &Path) -> Result<csv::Reader<std::fs::File>> {
+    let file =
+        std::fs::File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
+    Ok(reader(file))
 }
 
 /// Parses one field; `None` when it is not a number at all.
@@ -43,10 +49,10 @@ fn parse_number(field: &str) -> Option<f64> {
 
 /// Reads the next record that is not blank into `record` and returns its line;
 /// `None` at the end of the file. A malformed line is an error naming it.
-fn next_record(
-    rdr: &mut csv::Reader<std::fs::File>,
+fn next_record<R: Read>(
+    rdr: &mut csv::Reader<R>,
     record: &mut csv::StringRecord,
-    path: &Path,
+    origin: &str,
 ) -> Result<Option<u64>> {
     loop {
         match rdr.read_record(record) {
@@ -55,7 +61,7 @@ fn next_record(
             Ok(true) => return Ok(Some(line_of(record, 0))),
             Err(e) => {
                 let line = e.position().map_or(0, |p| p.line());
-                return Err(anyhow!("{}: line {line}: {e}", path.display()));
+                return Err(anyhow!("{origin}: line {line}: {e}"));
             }
         }
     }
@@ -70,16 +76,14 @@ fn line_of(record: &csv::StringRecord, fallback: u64) -> u64 {
 }
 
 /// Checks one parsed value; the error names the line and column.
-fn check_value(path: &Path, line: u64, col: usize, field: &str) -> Result<f64> {
+fn check_value(origin: &str, line: u64, col: usize, field: &str) -> Result<f64> {
     match parse_number(field) {
         None => bail!(
-            "{}: line {line}, column {}: {field:?} is not a number (every data row must hold numbers only)",
-            path.display(),
+            "{origin}: line {line}, column {}: {field:?} is not a number (every data row must hold numbers only)",
             col + 1
         ),
         Some(v) if !v.is_finite() => bail!(
-            "{}: line {line}, column {}: {field} is not a finite number; remove or replace NaN and infinite values",
-            path.display(),
+            "{origin}: line {line}, column {}: {field} is not a finite number; remove or replace NaN and infinite values",
             col + 1
         ),
         Some(v) => Ok(v),
@@ -93,14 +97,23 @@ fn check_value(path: &Path, line: u64, col: usize, field: &str) -> Result<f64> {
 /// lines starting with `#` are skipped. Errors name the file, line and column:
 /// ragged rows, text in a data row, NaN or infinite values, no data rows.
 pub fn read_points(path: &Path) -> Result<Points> {
-    let mut rdr = reader(path)?;
+    points_from(open(path)?, &path.display().to_string())
+}
+
+/// Reads points (as [`read_points`] does) from `bytes`; `origin` names them in
+/// errors.
+pub fn parse_points(bytes: &[u8], origin: &str) -> Result<Points> {
+    points_from(reader(bytes), origin)
+}
+
+fn points_from<R: Read>(mut rdr: csv::Reader<R>, origin: &str) -> Result<Points> {
     let mut header: Option<Vec<String>> = None;
     let mut d: Option<(usize, u64)> = None;
     let mut data = Vec::new();
     let mut n = 0usize;
     let mut first = true;
     let mut record = csv::StringRecord::new();
-    while let Some(line) = next_record(&mut rdr, &mut record, path)? {
+    while let Some(line) = next_record(&mut rdr, &mut record, origin)? {
         if first {
             first = false;
             let numeric = record.iter().filter(|f| parse_number(f).is_some()).count();
@@ -116,8 +129,7 @@ pub fn read_points(path: &Path) -> Result<Points> {
                     .find(|(_, f)| parse_number(f).is_none())
                     .expect("a non-numeric field");
                 bail!(
-                    "{}: line {line}, column {}: {field:?} is not a number; a header line must have no numeric fields, and data rows must hold numbers only",
-                    path.display(),
+                    "{origin}: line {line}, column {}: {field:?} is not a number; a header line must have no numeric fields, and data rows must hold numbers only",
                     col + 1
                 );
             }
@@ -131,24 +143,20 @@ pub fn read_points(path: &Path) -> Result<Points> {
                     format!("line {first_line} has {dim}")
                 };
                 bail!(
-                    "{}: line {line} has {} fields but {what}; every row needs the same number of columns",
-                    path.display(),
+                    "{origin}: line {line} has {} fields but {what}; every row needs the same number of columns",
                     record.len()
                 );
             }
             Some(_) => {}
         }
         for (col, field) in record.iter().enumerate() {
-            data.push(check_value(path, line, col, field)?);
+            data.push(check_value(origin, line, col, field)?);
         }
         n += 1;
     }
     let d = match d {
         Some((d, _)) if n > 0 => d,
-        _ => bail!(
-            "{}: no data rows; give one point per line as comma-separated numbers",
-            path.display()
-        ),
+        _ => bail!("{origin}: no data rows; give one point per line as comma-separated numbers"),
     };
     Ok(Points { n, d, data, header })
 }
@@ -157,12 +165,31 @@ pub fn read_points(path: &Path) -> Result<Points> {
 /// an optional header line, exactly `n` values for the `n` points of `data_path`,
 /// not all zero.
 pub fn read_weights(path: &Path, n: usize, data_path: &Path) -> Result<Vec<f64>> {
-    let mut rdr = reader(path)?;
+    weights_from(
+        open(path)?,
+        &path.display().to_string(),
+        n,
+        &data_path.display().to_string(),
+    )
+}
+
+/// Reads weights (as [`read_weights`] does) from `bytes` for the `n` points of
+/// `data_origin`; `origin` names them in errors.
+pub fn parse_weights(bytes: &[u8], origin: &str, n: usize, data_origin: &str) -> Result<Vec<f64>> {
+    weights_from(reader(bytes), origin, n, data_origin)
+}
+
+fn weights_from<R: Read>(
+    mut rdr: csv::Reader<R>,
+    origin: &str,
+    n: usize,
+    data_origin: &str,
+) -> Result<Vec<f64>> {
     let mut weights = Vec::with_capacity(n);
     let mut first = true;
     let mut last_line = 0;
     let mut record = csv::StringRecord::new();
-    while let Some(line) = next_record(&mut rdr, &mut record, path)? {
+    while let Some(line) = next_record(&mut rdr, &mut record, origin)? {
         last_line = line;
         if first {
             first = false;
@@ -172,40 +199,31 @@ pub fn read_weights(path: &Path, n: usize, data_path: &Path) -> Result<Vec<f64>>
         }
         if record.len() != 1 {
             bail!(
-                "{}: line {line} has {} fields; a weights file holds one weight per line",
-                path.display(),
+                "{origin}: line {line} has {} fields; a weights file holds one weight per line",
                 record.len()
             );
         }
-        let w = check_value(path, line, 0, &record[0])?;
+        let w = check_value(origin, line, 0, &record[0])?;
         if w < 0.0 {
             bail!(
-                "{}: line {line}: weight {w} is negative; weights are multiplicities and must be >= 0",
-                path.display()
+                "{origin}: line {line}: weight {w} is negative; weights are multiplicities and must be >= 0"
             );
         }
         if weights.len() == n {
             bail!(
-                "{}: line {line}: more weights than the {n} points of {}; give exactly one weight per point",
-                path.display(),
-                data_path.display()
+                "{origin}: line {line}: more weights than the {n} points of {data_origin}; give exactly one weight per point"
             );
         }
         weights.push(w);
     }
     if weights.len() != n {
         bail!(
-            "{}: ends at line {last_line} with {} weights for the {n} points of {}; give exactly one weight per point",
-            path.display(),
-            weights.len(),
-            data_path.display()
+            "{origin}: ends at line {last_line} with {} weights for the {n} points of {data_origin}; give exactly one weight per point",
+            weights.len()
         );
     }
     if !weights.iter().any(|&w| w > 0.0) {
-        bail!(
-            "{}: every weight is zero; give at least one positive weight",
-            path.display()
-        );
+        bail!("{origin}: every weight is zero; give at least one positive weight");
     }
     Ok(weights)
 }
@@ -331,6 +349,25 @@ mod tests {
             assert!(e.contains(needle), "{content:?}: {e}");
             assert!(e.contains(&f.path().display().to_string()), "{e}");
         }
+    }
+
+    #[test]
+    fn bytes_read_as_files_do() {
+        let text = "x,y\n1,2\n\n3,4.5\n";
+        let p = parse_points(text.as_bytes(), "mem").unwrap();
+        let q = read_points(file(text).path()).unwrap();
+        assert_eq!(
+            (p.n, p.d, &p.data, &p.header),
+            (q.n, q.d, &q.data, &q.header)
+        );
+        let e = format!("{:#}", parse_points(b"1,2\n3\n", "mem").unwrap_err());
+        assert!(e.starts_with("mem: line 2"), "{e}");
+        assert_eq!(
+            parse_weights(b"1\n2\n", "w", 2, "d").unwrap(),
+            vec![1.0, 2.0]
+        );
+        let e = format!("{:#}", parse_weights(b"1\n", "w", 2, "d").unwrap_err());
+        assert!(e.contains("the 2 points of d"), "{e}");
     }
 
     #[test]
