@@ -9,10 +9,12 @@
 //! - [`run_file`]: TOML run files;
 //! - [`csv`]: points, weights, rewards and labels;
 //! - [`figures`]: PNG and SVG figures (plotters, with an embedded font);
-//! - [`report`]: self-contained HTML reports with the figures inline.
+//! - [`report`]: self-contained HTML reports with the figures inline;
+//! - [`fuzz`]: the checks of the fuzz targets, one per reader of outside input.
 
 pub mod csv;
 pub mod figures;
+pub mod fuzz;
 pub mod report;
 pub mod run_file;
 pub mod state;
