@@ -2,7 +2,9 @@
 
 use infimix::problems::Problem;
 use infimix::problems::himmelblau::{Himmelblau, HimmelblauVariant};
-use infimix::search::algorithms::dp_reps::{DpRepsParams, ExplorationParams, RetirementParams};
+use infimix::search::algorithms::dp_reps::{
+    DpRepsParams, ExplorationParams, MixtureParams, RetirementParams,
+};
 use infimix::search::algorithms::dp_reps_thesis::DpRepsThesisParams;
 use infimix::search::ask_tell::AskTell;
 use infimix::search::params::ConvergenceParams;
@@ -204,6 +206,17 @@ fn impossible_convergence_settings_are_explained() {
                 ..d()
             },
             "exploration.difference_fraction",
+        ),
+        (
+            // Twice it overflowed (found by the stable fuzzer, in a state file).
+            DpRepsParams {
+                mixture: MixtureParams {
+                    min_particles: Some(usize::MAX),
+                    ..d().mixture
+                },
+                ..d()
+            },
+            "mixture.min_particles",
         ),
     ];
     for (params, name) in bad {

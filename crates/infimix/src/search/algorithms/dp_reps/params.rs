@@ -345,11 +345,13 @@ impl DpRepsParams {
         )?;
         at_least(A, "population", self.population(d), 2)?;
         at_least(A, "mixture.min_particles", self.min_particles(d), 1)?;
-        if self.explore_size(d) < 2 * self.min_particles(d) {
+        // In u128: a min_particles of a run or state file may be near
+        // usize::MAX, and twice it must not overflow.
+        let twice = 2 * self.min_particles(d) as u128;
+        if (self.explore_size(d) as u128) < twice {
             return Err(Error::param(format!(
-                "{A}: exploration.samples = {} must be at least 2 mixture.min_particles = {}",
+                "{A}: exploration.samples = {} must be at least 2 mixture.min_particles = {twice}",
                 self.explore_size(d),
-                2 * self.min_particles(d)
             )));
         }
         Ok(Checked::new(self.clone(), d))
