@@ -31,7 +31,7 @@
 
 pub mod dual;
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::search::algorithms::options::{
     Batch, OptionMixture, OptionRule, OptionSearch, OptionSettings, OptionsParams, PRUNE,
     UpdateStats, check_rule,
@@ -86,7 +86,15 @@ impl HiRepsParams {
     /// and the tolerances.
     pub fn validate(&self, d: usize) -> Result<Checked<Self>> {
         check_rule(self, self.epsilon, self.kappa, d)?;
-        let n = self.options.population(d) * self.options.k;
+        // A run or state file may hold counts whose product overflows.
+        let (population, k) = (self.options.population(d), self.options.k);
+        let n = population.checked_mul(k).ok_or_else(|| {
+            Error::param(format!(
+                "{}: options.k = {k} options of population = {population} samples each are \
+                 more samples than a batch can hold",
+                Self::NAME
+            ))
+        })?;
         below_ln_n(Self::NAME, self.epsilon, n)?;
         Ok(Checked::new(self.clone(), d))
     }
