@@ -345,15 +345,16 @@ impl DpRepsParams {
         )?;
         at_least(A, "population", self.population(d), 2)?;
         at_least(A, "mixture.min_particles", self.min_particles(d), 1)?;
-        if self.explore_size(d) < 2 * self.min_particles(d) {
-            // An exploration round must be able to hold two clusters of the
-            // smallest size a sub-policy keeps.
+        // In u128: a min_particles of a run or state file may be near
+        // usize::MAX, and twice it must not overflow. An exploration round must
+        // be able to hold two clusters of the smallest size a sub-policy keeps.
+        let twice = 2 * self.min_particles(d) as u128;
+        if (self.explore_size(d) as u128) < twice {
             return Err(Error::param(format!(
                 "{A}: mixture.min_particles = {} needs exploration.samples of at least twice \
-                 that, {}, but exploration.samples is {}: lower mixture.min_particles to at \
+                 that, {twice}, but exploration.samples is {}: lower mixture.min_particles to at \
                  most {} or raise exploration.samples",
                 self.min_particles(d),
-                2 * self.min_particles(d),
                 self.explore_size(d),
                 self.explore_size(d) / 2
             )));
