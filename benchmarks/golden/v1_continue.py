@@ -1,7 +1,7 @@
 """Continues each committed version-1 state file with the release that wrote
 them (Himmelblau's -f computed as awk does), for up to 5 tells, and records
 every asked batch and the final status: the expected results for
-tests/persist.rs."""
+tests/library/persist.rs."""
 import json, os, shutil, subprocess, sys, tempfile
 BIN = sys.argv[1]
 src = "fuzz/seeds/state"

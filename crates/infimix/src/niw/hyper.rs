@@ -52,7 +52,7 @@
 //!    one Cholesky factorisation per cluster, then O(1) per grid point and cluster.
 //!
 //! Both are exact draws from the conditionals (the exact-enumeration test in
-//! `tests/gibbs_enumeration.rs` checks the joint chain over partitions and grid
+//! `tests/library/gibbs_enumeration.rs` checks the joint chain over partitions and grid
 //! points against the exact posterior).
 
 use super::prior::{NiwPrior, mean_and_variance};

@@ -5,7 +5,7 @@
 //! algorithm driven through state files (ask/tell) ends exactly as `solve`.
 //!
 //! What resuming does to each experiment's results is tested on the library,
-//! in `crates/infimix-experiments/tests/resume.rs`.
+//! in `crates/infimix-experiments/tests/experiments/resume.rs`.
 
 use infimix::problems::Problem;
 use infimix::problems::himmelblau::Himmelblau;
@@ -13,7 +13,7 @@ use std::ffi::OsStr;
 use std::fs;
 use std::path::Path;
 
-mod common;
+use super::common;
 use common::{Watch, infimix, saved_runs, saved_runs_in};
 
 /// Runs `infimix <args> --out <out>` (with `--resume` if asked).

@@ -1,7 +1,7 @@
 //! `bench niching` on CEC 2013 problem 1 with two runs: the protocol's exact
 //! budget, the official scores and the files; the algorithm from a run file.
 
-mod common;
+use super::common;
 use common::{args_out, csv_records, is_png, json};
 use infimix_experiments::Silent;
 use infimix_experiments::niching;

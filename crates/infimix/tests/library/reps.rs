@@ -1,7 +1,7 @@
 //! Tests of REPS: the dual and its weights, the weighted Gaussian fit, the
 //! Gaussian search distribution, and the `reps` algorithm (one Gaussian).
 
-mod common;
+use super::common;
 
 use common::Quadratic;
 use infimix::Error;

@@ -1,6 +1,6 @@
 //! The demo: dp-reps on Himmelblau, drawn where `--plot` says.
 
-mod common;
+use super::common;
 use common::{args, is_png};
 use infimix_experiments::Silent;
 use infimix_experiments::demo::{self, Args};

@@ -3,7 +3,7 @@
 //! peers read from peers.json, and clear errors for a directory without data
 //! and for classes that do not match the points.
 
-mod common;
+use super::common;
 use common::{is_png, json};
 use infimix_experiments::Silent;
 use infimix_experiments::clustering_real::{self, Args};

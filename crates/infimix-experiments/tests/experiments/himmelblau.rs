@@ -3,7 +3,7 @@
 //! himmelblau-thesis` (the thesis's algorithm at three alpha_0 next to
 //! dp-reps), with few seeds.
 
-mod common;
+use super::common;
 use common::{args_out, csv_records, is_png, json};
 use infimix_experiments::Silent;
 use infimix_experiments::himmelblau::{self, DpArgs, ThesisArgs};

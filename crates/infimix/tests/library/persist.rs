@@ -2,7 +2,7 @@
 //! foreign and damaged files are refused with a message naming the file, and
 //! the committed version-1 files continue as the release that wrote them did.
 
-mod common;
+use super::common;
 
 use common::{every_name, small_budget};
 use infimix::persist::StateFile;

@@ -5,7 +5,7 @@
 //! step continues to exactly the result of the run never saved, and the seed
 //! decides the run.
 
-mod common;
+use super::common;
 
 use common::{every_name, small_budget};
 use infimix::Error;

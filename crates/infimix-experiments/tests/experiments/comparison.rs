@@ -1,7 +1,7 @@
 //! `experiment comparison` with two seeds, a small budget and one CEC 2013
 //! problem: the files it writes and the optima each algorithm finds.
 
-mod common;
+use super::common;
 use common::{args_out, csv_records, is_png, json};
 use infimix_experiments::Silent;
 use infimix_experiments::comparison;

@@ -11,7 +11,7 @@ use rand::SeedableRng;
 use rand::rngs::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
-mod common;
+use super::common;
 
 /// Three unit-variance 2-D clusters at distance 10, 60 points each.
 fn three_clusters(seed: u64) -> (Vec<f64>, Vec<usize>) {

@@ -2,7 +2,7 @@
 //! checked, the same run for any number of threads, a session driven by hand
 //! and saved between its steps, the final-batch rule, and observers.
 
-mod common;
+use super::common;
 
 use common::Quadratic;
 use infimix::Error;

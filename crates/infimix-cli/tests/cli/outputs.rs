@@ -7,7 +7,7 @@ use std::fs;
 use std::os::unix::fs::FileTypeExt as _;
 use std::path::Path;
 
-mod common;
+use super::common;
 use common::infimix;
 
 fn s(p: &Path) -> &str {

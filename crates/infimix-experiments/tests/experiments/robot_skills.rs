@@ -1,7 +1,7 @@
 //! `experiment robot-skills` on the two-link arm with two seeds: the files it
 //! writes, and dp-reps finding both elbow classes where REPS finds one.
 
-mod common;
+use super::common;
 use common::{args_out, csv_records, is_png, json};
 use infimix_experiments::Silent;
 use infimix_experiments::robot_skills;

@@ -2,7 +2,7 @@
 //! with a few repeats and sweeps: the files they write, what the summary
 //! holds, and that the number of threads changes nothing.
 
-mod common;
+use super::common;
 use common::{args_out, is_png, json, with_threads};
 use infimix_experiments::Silent;
 use infimix_experiments::clustering::{self, Problem};

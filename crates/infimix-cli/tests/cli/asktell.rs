@@ -8,7 +8,7 @@ use std::ffi::OsStr;
 use std::fs;
 use std::path::{Path, PathBuf};
 
-mod common;
+use super::common;
 use common::{Watch, bin, infimix};
 
 fn path_str(p: &Path) -> &str {

@@ -4,7 +4,7 @@
 //! they hold no wall-clock time; a checkpoint of other settings, of another
 //! experiment or damaged is refused and left as it was.
 
-mod common;
+use super::common;
 use anyhow::Result;
 use common::{
     args_out, csv_without_timing, cut_checkpoint, json_without_timing, read_files, same_files,

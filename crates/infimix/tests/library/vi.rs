@@ -10,7 +10,7 @@ use nalgebra::DMatrix;
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
 
-mod common;
+use super::common;
 
 /// n points from an equal-weight mixture of isotropic Gaussians (sd `sd`) at
 /// `means`; returns (data, true labels).
