@@ -8,7 +8,6 @@
 //! the write, so steps of two processes on one run take turns.
 
 use crate::lock::LockedFile;
-use crate::write::write_bytes_durably;
 use anyhow::{Context as _, Result, anyhow, bail};
 use infimix::persist::StateFile;
 use serde::de::DeserializeOwned;
@@ -25,11 +24,6 @@ pub fn read_state(path: &Path) -> Result<StateFile> {
         )
     })?;
     Ok(StateFile::from_text(&bytes, &path.display().to_string())?)
-}
-
-/// Writes `state` to `path` atomically and durably.
-pub fn write_state(path: &Path, state: &StateFile) -> Result<()> {
-    write_bytes_durably(path, state.to_text()?.as_bytes())
 }
 
 /// Locks the state file at `path` (waiting up to `wait` for another process)

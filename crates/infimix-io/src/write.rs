@@ -15,8 +15,9 @@
 //!   be written (read-only, e.g. mode 0444, or not the user's) is refused, not
 //!   replaced.
 //!
-//! State files and checkpoints are also flushed and synced to disk before the
-//! rename, and the directory after it ([`write_bytes_durably`]).
+//! State files and checkpoints, written under their lock
+//! ([`crate::lock::LockedFile::write`]), are also synced to disk before the
+//! rename, and the directory after it.
 //!
 //! Temporary files are named `.infimix-*`; those that a killed process left
 //! behind (untouched for [`STALE_AFTER`]) are removed the first time a process
@@ -421,25 +422,6 @@ pub(crate) fn sync_directory(path: &Path) {
     let _ = path;
 }
 
-/// Writes `bytes` to `path` as [`write_bytes`] does (temporary file, flush,
-/// fsync, rename), then syncs the directory, so that the rename itself
-/// survives a crash.
-pub fn write_bytes_durably(path: &Path, bytes: &[u8]) -> Result<()> {
-    match target(path)? {
-        Target::Replace(real) => {
-            replace(
-                &real,
-                |tmp| fill(tmp, bytes),
-                |_| Ok(()),
-                Persist::Overwrite,
-            )?;
-            sync_directory(&real);
-            Ok(())
-        }
-        t => write_in_place(&t, bytes),
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -483,7 +465,7 @@ mod tests {
         let link = dir.path().join("link.json");
         std::fs::write(&real, b"old").unwrap();
         std::os::unix::fs::symlink("real.json", &link).unwrap();
-        write_bytes_durably(&link, b"new").unwrap();
+        write_bytes(&link, b"new").unwrap();
         assert!(
             std::fs::symlink_metadata(&link)
                 .unwrap()
