@@ -31,6 +31,7 @@ pub mod persist;
 pub mod problems;
 pub mod saved;
 pub mod search;
+pub mod sizes;
 pub mod special;
 
 pub use error::{Error, Result};

@@ -136,6 +136,12 @@ fn expand(values: &[f64], d: usize, what: &str) -> Result<Vec<f64>> {
 /// over the defaults. The box: --lower/--upper, else the run file's [bounds],
 /// else the problem's.
 pub fn init_config(args: &InitArgs) -> Result<(RunConfig, Bounds)> {
+    // The sizes for --dim before a box of that many values is allocated.
+    if let Some(d) = args.dim
+        && let Ok(config) = args.run.spec().and_then(|s| Ok(s.resolve()?))
+    {
+        config.check_sizes(d)?;
+    }
     let bounds_flags = match (&args.lower, &args.upper) {
         (Some(lo), Some(hi)) => {
             let d = args.dim.unwrap_or(lo.len().max(hi.len()));

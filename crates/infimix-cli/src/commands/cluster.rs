@@ -308,6 +308,18 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
     if let Some(msg) = weights.as_deref().and_then(weight_scale_warning) {
         eprintln!("warning: {msg}");
     }
+    // The d x d matrices of the prior and the clusters, before any is allocated.
+    let clusters = match args.method {
+        Method::Gibbs => points.n.min(3),
+        Method::Vi => args.truncation,
+    };
+    infimix::sizes::check_mixture_memory(
+        points.n,
+        points.d,
+        clusters,
+        infimix::sizes::available_memory(),
+    )
+    .with_context(|| format!("cannot cluster {}", args.input.display()))?;
     let prior = args
         .prior
         .build(&points.data, points.d, weights.as_deref())

@@ -128,7 +128,8 @@ impl Default for RunConfig {
 impl RunConfig {
     /// Checks the values that do not depend on the problem: a positive budget
     /// and iteration limit, a finite target, an archive of at least one point,
-    /// a valid box (and, when it is set, the hyperparameters for its dimension).
+    /// a valid box (and, when it is set, the hyperparameters and the sizes for
+    /// its dimension, [`RunConfig::check_sizes`]).
     pub fn validate(&self) -> Result<()> {
         self.run_options(DEFAULT_BUDGET).validate()?;
         if let Some(b) = &self.bounds {
@@ -136,8 +137,23 @@ impl RunConfig {
                 .to_bounds()
                 .map_err(|e| Error::param(format!("bounds: {e}")))?;
             self.algorithm.validate(b.dim())?;
+            self.check_sizes(b.dim())?;
         }
         Ok(())
+    }
+
+    /// Checks, before anything is allocated, that a run in `d` dimensions can
+    /// use its sizes: every batch size within the budget, and the memory the
+    /// run needs within what the machine has ([`crate::sizes::check_run`];
+    /// [`RunConfig::new_session`] calls it, so every run does).
+    pub fn check_sizes(&self, d: usize) -> Result<()> {
+        crate::sizes::check_run(
+            &self.algorithm,
+            d,
+            self.budget_or(DEFAULT_BUDGET),
+            self.archive_size,
+            crate::sizes::available_memory(),
+        )
     }
 
     /// The budget, with `default` when none is set.
@@ -175,17 +191,22 @@ impl RunConfig {
     /// run's seed, under [`RunConfig::run_options`] ([`DEFAULT_BUDGET`] when no
     /// budget is set).
     pub fn new_session(&self, bounds: Bounds) -> Result<Session> {
+        self.check_sizes(bounds.dim())?;
         let algo = self.algorithm.build(bounds, self.seed)?;
         Session::new(algo, self.run_options(DEFAULT_BUDGET))
     }
 
-    /// The run's options, with `default_budget` when no budget is set.
+    /// The run's options, with `default_budget` when no budget is set. The
+    /// archive is at most the budget: it holds at most one point per
+    /// evaluation, so any larger `archive_size` keeps every distinct point and
+    /// gives the same run (see [`crate::sizes`]).
     pub fn run_options(&self, default_budget: usize) -> RunOptions {
+        let budget = self.budget_or(default_budget);
         RunOptions {
-            max_evaluations: Some(self.budget_or(default_budget)),
+            max_evaluations: Some(budget),
             max_iterations: self.max_iterations,
             target: self.target,
-            archive_size: self.archive_size,
+            archive_size: self.archive_size.min(budget),
             stop_on_algorithm: !self.full_budget,
             ..RunOptions::default()
         }
