@@ -329,6 +329,33 @@ fn non_finite_values_are_written_as_strings() {
 /// The text of a state file of `name` on Himmelblau after `tells` tells and
 /// one more ask (a batch pending), as a JSON tree.
 fn state_tree(name: &str, tells: usize) -> Value {
+    state_tree_and_batch(name, tells).0
+}
+
+/// [`state_tree`] in the form of the files written before the pending batch
+/// was left out (`asked`): its points in `pending`, with the parts of
+/// `dp-reps`'s batch (one exploration, or one sub-policy's samples) and
+/// `hireps`'s labels (all option 0), so that their checks are tested.
+fn legacy_tree(name: &str, tells: usize) -> Value {
+    let (mut tree, batch) = state_tree_and_batch(name, tells);
+    let key = name.split(':').next().unwrap();
+    let a = &mut tree["session"]["algorithm"][key];
+    let n = batch.len();
+    assert_eq!(a["asked"], json!(true), "{name}");
+    a.as_object_mut().unwrap().remove("asked");
+    a["pending"] = match key {
+        "dp-reps" if tells == 0 => {
+            json!({"points": batch, "parts": [{"explore": {"start": 0, "len": n}}]})
+        }
+        "dp-reps" => json!({"points": batch, "parts": [
+            {"sub_policy": {"index": 0, "start": 0, "len": n}}]}),
+        "hireps" => json!({"points": batch, "labels": vec![0; n]}),
+        _ => json!(batch),
+    };
+    tree
+}
+
+fn state_tree_and_batch(name: &str, tells: usize) -> (Value, Vec<Vec<f64>>) {
     let p = Himmelblau::new();
     let config = RunConfig {
         algorithm: name.parse().unwrap(),
@@ -340,11 +367,11 @@ fn state_tree(name: &str, tells: usize) -> Value {
         s.tell(&batch.iter().map(|x| p.evaluate(x)).collect::<Vec<_>>())
             .unwrap();
     }
-    s.ask().unwrap();
+    let batch = s.ask().unwrap();
     let text = StateFile::new(config, p.bounds().clone(), s)
         .to_text()
         .unwrap();
-    serde_json::from_str(&text).unwrap()
+    (serde_json::from_str(&text).unwrap(), batch)
 }
 
 /// The error of reading `bytes` as the state file `origin`; it must name the
@@ -413,9 +440,27 @@ fn foreign_files_are_refused_and_named() {
 #[test]
 fn damaged_files_are_refused_without_panicking() {
     let reps = state_tree("reps", 1);
-    let dp = state_tree("dp-reps", 0);
+    let legacy_reps = legacy_tree("reps", 1);
+    let dp = legacy_tree("dp-reps", 0);
     let dp2 = state_tree("dp-reps", 3);
+    let legacy_dp2 = legacy_tree("dp-reps", 3);
     let hi = state_tree("hireps:3", 1);
+    let legacy_hi = legacy_tree("hireps:3", 1);
+    // Files of the legacy form are read, and ask the same batch.
+    for (tree, name) in [
+        (&legacy_reps, "reps"),
+        (&dp, "dp-reps"),
+        (&legacy_hi, "hireps:3"),
+    ] {
+        let tells = if name == "dp-reps" { 0 } else { 1 };
+        let bytes = serde_json::to_vec(tree).unwrap();
+        let mut legacy = StateFile::from_text(&bytes, "legacy.json").unwrap().session;
+        assert_eq!(
+            legacy.ask().unwrap(),
+            state_tree_and_batch(name, tells).1,
+            "{name}"
+        );
+    }
     let thesis = state_tree("dp-reps-thesis", 1);
     let cases: Vec<(Vec<u8>, &str, &str)> = vec![
         // A part of the pending batch pointing outside its points.
@@ -445,7 +490,7 @@ fn damaged_files_are_refused_without_panicking() {
             "does not exist",
         ),
         (
-            edited(&dp2, |t| {
+            edited(&legacy_dp2, |t| {
                 let a = &mut t["session"]["algorithm"]["dp-reps"];
                 a["sub_policies"] = json!([]);
             }),
@@ -453,7 +498,7 @@ fn damaged_files_are_refused_without_panicking() {
             "does not exist",
         ),
         (
-            edited(&hi, |t| {
+            edited(&legacy_hi, |t| {
                 t["session"]["algorithm"]["hireps"]["pending"]["labels"][0] = json!(3);
             }),
             "no-option.json",
@@ -492,7 +537,7 @@ fn damaged_files_are_refused_without_panicking() {
         ),
         // Points of the wrong dimension.
         (
-            edited(&reps, |t| {
+            edited(&legacy_reps, |t| {
                 t["session"]["algorithm"]["reps"]["pending"][4] = json!([0.1, 0.2, 0.3]);
             }),
             "3d-point.json",
@@ -574,5 +619,40 @@ fn damaged_files_are_refused_without_panicking() {
     ];
     for (bytes, origin, needle) in &cases {
         refused(bytes, origin, needle);
+    }
+}
+
+/// A pending batch is not written (`asked` marks it): it is a function of
+/// the rest of the state, asked again, the same points, when the file is read.
+/// A `--dim 100` run's state after its first ask is so a few hundred kB, where
+/// the 10 000 points of its exploration batch took 30 MB.
+#[test]
+fn pending_batches_are_asked_again_not_written() {
+    for name in ["dp-reps", "reps", "hireps:3", "ladips:3"] {
+        for tells in [0, 1, 3] {
+            let (tree, batch) = state_tree_and_batch(name, tells);
+            let a = &tree["session"]["algorithm"][name.split(':').next().unwrap()];
+            assert!(a.get("pending").is_none(), "{name} {tells}");
+            assert_eq!(a["asked"], json!(true), "{name} {tells}");
+            let bytes = serde_json::to_vec(&tree).unwrap();
+            let mut s = StateFile::from_text(&bytes, "run.json").unwrap().session;
+            assert_eq!(s.ask().unwrap(), batch, "{name} {tells}");
+        }
+    }
+    let bounds = infimix::problems::Bounds::cube(100, -5.0, 5.0).unwrap();
+    for name in ["dp-reps", "reps"] {
+        let config = RunConfig {
+            algorithm: name.parse().unwrap(),
+            budget: Some(1_000_000),
+            ..RunConfig::default()
+        };
+        let mut s = config.new_session(bounds.clone()).unwrap();
+        let batch = s.ask().unwrap();
+        let text = StateFile::new(config, bounds.clone(), s).to_text().unwrap();
+        assert!(text.len() < 1_000_000, "{name}: {} bytes", text.len());
+        let mut back = StateFile::from_text(text.as_bytes(), "run.json")
+            .unwrap()
+            .session;
+        assert_eq!(back.ask().unwrap(), batch, "{name}");
     }
 }

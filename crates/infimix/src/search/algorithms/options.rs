@@ -357,6 +357,16 @@ impl<R: OptionRule> OptionSearch<R> {
         self.mixture.options.get(o).map(|p| &p.dist)
     }
 
+    /// The points of the pending batch, drawn (from stream `iteration` of the
+    /// seed) if there is none.
+    fn pending_points(&mut self) -> &[Vec<f64>] {
+        if self.pending.is_none() {
+            let counts = allocate(&self.mixture.gating, self.population());
+            self.pending = Some(self.mixture.sample(&counts, self.seed, self.iteration));
+        }
+        self.pending.as_ref().map_or(&[], |b| b.points.as_slice())
+    }
+
     /// The batch size `N = K lambda`.
     pub fn population(&self) -> usize {
         self.settings.lambda * self.mixture.k()
@@ -378,14 +388,7 @@ impl<R: OptionRule + Send> AskTell for OptionSearch<R> {
     }
 
     fn ask(&mut self) -> Result<Vec<Vec<f64>>> {
-        if let Some(b) = &self.pending {
-            return Ok(b.points.clone());
-        }
-        let counts = allocate(&self.mixture.gating, self.population());
-        let batch = self.mixture.sample(&counts, self.seed, self.iteration);
-        let points = batch.points.clone();
-        self.pending = Some(batch);
-        Ok(points)
+        Ok(self.pending_points().to_vec())
     }
 
     fn tell(&mut self, rewards: &[f64]) -> Result<IterationDiagnostics> {
@@ -690,7 +693,14 @@ pub struct OptionSearchSaved<R> {
     bounds: Bounds,
     options: Vec<OptionSaved>,
     gating: Vec<f64>,
+    /// The points of a pending batch: only in files written before `asked`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pending: Option<BatchSaved>,
+    /// Whether a batch is pending; its points, a function of the rest of the
+    /// state and the seed, are asked again when the file is read (see
+    /// [`crate::search::algorithms::dp_reps::DpRepsSaved`]).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    asked: bool,
     iteration: usize,
     evaluations: usize,
     flat: Option<bool>,
@@ -732,10 +742,8 @@ impl<R: Clone> From<&OptionSearch<R>> for OptionSearchSaved<R> {
                 })
                 .collect(),
             gating: a.mixture.gating.clone(),
-            pending: a.pending.as_ref().map(|b| BatchSaved {
-                points: b.points.clone(),
-                labels: b.labels.clone(),
-            }),
+            pending: None,
+            asked: a.pending.is_some(),
             iteration: a.iteration,
             evaluations: a.evaluations,
             flat: a.flat,
@@ -789,6 +797,14 @@ impl<R: OptionRule> OptionSearchSaved<R> {
         a.iteration = self.iteration;
         a.evaluations = self.evaluations;
         a.flat = self.flat;
+        if self.asked {
+            if a.pending.is_some() {
+                return Err(Error::input(format!(
+                    "{algo}: the state has both a pending batch and the mark to ask it again"
+                )));
+            }
+            a.pending_points();
+        }
         Ok(a)
     }
 }

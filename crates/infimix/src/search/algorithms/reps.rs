@@ -346,7 +346,14 @@ pub struct RepsSaved {
     seed: u64,
     bounds: Bounds,
     distribution: GaussianSaved,
+    /// The points of a pending batch: only in files written before `asked`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pending: Option<Vec<Vec<f64>>>,
+    /// Whether a batch is pending; its points, drawn from stream t of the seed
+    /// at iteration t, are asked again when the file is read (see
+    /// [`crate::search::algorithms::dp_reps::DpRepsSaved`]).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    asked: bool,
     iteration: usize,
     evaluations: usize,
     last: Option<LastSaved>,
@@ -367,7 +374,8 @@ impl From<&Reps> for RepsSaved {
             seed: r.seed,
             bounds: r.dist.bounds().clone(),
             distribution: r.dist.saved(),
-            pending: r.pending.clone(),
+            pending: None,
+            asked: r.pending.is_some(),
             iteration: r.iteration,
             evaluations: r.evaluations,
             last: r.last.as_ref().map(|l| LastSaved {
@@ -394,6 +402,14 @@ impl RepsSaved {
             weighted_reward: l.weighted_reward,
             flat: l.flat,
         });
+        if self.asked {
+            if r.pending.is_some() {
+                return Err(Error::input(
+                    "reps: the state has both a pending batch and the mark to ask it again",
+                ));
+            }
+            r.ask()?;
+        }
         Ok(r)
     }
 }

@@ -8,6 +8,7 @@ use super::{Batch, DpReps, DpRepsParams, Group};
 use crate::error::{Error, Result};
 use crate::problems::Bounds;
 use crate::saved::check_points;
+use crate::search::ask_tell::AskTell;
 use crate::search::ask_tell::Solution;
 use crate::search::gaussian::{GaussianSaved, GaussianSearch};
 use serde::{Deserialize, Serialize};
@@ -22,7 +23,17 @@ pub struct DpRepsSaved {
     sub_policies: Vec<SubPolicySaved>,
     archive: Vec<Solution>,
     candidates: Vec<CandidateSaved>,
+    /// The points of a pending batch: only in files written before `asked`
+    /// (new files leave it out, see `asked`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pending: Option<BatchSaved>,
+    /// Whether a batch is pending. Its points are not written: they are a
+    /// function of the rest of the state (the batch of iteration t is drawn
+    /// from stream 2 t of the seed), and the run asks them again when it is
+    /// read, the same points bit for bit. (Written out, a pending batch of
+    /// `--dim 100` was 42 MB: 20 600 samples per live sub-policy.)
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    asked: bool,
     iteration: usize,
     evaluations: usize,
     explorations: usize,
@@ -215,19 +226,8 @@ impl From<&DpReps> for DpRepsSaved {
                     passed: c.passed,
                 })
                 .collect(),
-            pending: a.pending.as_ref().map(|b| BatchSaved {
-                points: b.points.clone(),
-                parts: b
-                    .groups
-                    .iter()
-                    .map(|&(g, start, len)| match g {
-                        Group::Explore => PartSaved::Explore { start, len },
-                        Group::SubPolicy(index) => PartSaved::SubPolicy { index, start, len },
-                        Group::Probe(index) => PartSaved::Probe { index, start, len },
-                        Group::Retest(index) => PartSaved::Retest { index, start, len },
-                    })
-                    .collect(),
-            }),
+            pending: None,
+            asked: a.pending.is_some(),
             iteration: a.iteration,
             evaluations: a.evaluations,
             explorations: a.explorations,
@@ -344,6 +344,15 @@ impl DpRepsSaved {
             Some(s) => Some(Box::new(s.restore(&a)?)),
             None => None,
         };
+        if self.asked {
+            if a.pending.is_some() {
+                return Err(Error::input(
+                    "dp-reps: the state has both a pending batch and the mark to ask it again",
+                ));
+            }
+            // The batch asked before the state was written, drawn again.
+            a.ask()?;
+        }
         Ok(a)
     }
 }
