@@ -556,6 +556,14 @@ mod tests {
         };
         assert_eq!(config.run_options(1).archive_size, 5000);
         assert_eq!(RunConfig::default().run_options(50_000).archive_size, 10);
+        // The options are checked first: a budget of 0 is that, not a batch over it.
+        let zero = RunConfig {
+            budget: Some(0),
+            ..RunConfig::default()
+        };
+        let bounds = crate::problems::Bounds::cube(2, 0.0, 1.0).unwrap();
+        let e = zero.new_session(bounds).unwrap_err().to_string();
+        assert!(e.contains("must be at least 1"), "{e}");
     }
 
     #[test]

@@ -191,9 +191,11 @@ impl RunConfig {
     /// run's seed, under [`RunConfig::run_options`] ([`DEFAULT_BUDGET`] when no
     /// budget is set).
     pub fn new_session(&self, bounds: Bounds) -> Result<Session> {
+        let options = self.run_options(DEFAULT_BUDGET);
+        options.validate()?;
         self.check_sizes(bounds.dim())?;
         let algo = self.algorithm.build(bounds, self.seed)?;
-        Session::new(algo, self.run_options(DEFAULT_BUDGET))
+        Session::new(algo, options)
     }
 
     /// The run's options, with `default_budget` when no budget is set. The
