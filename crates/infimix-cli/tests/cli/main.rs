@@ -8,3 +8,4 @@ mod asktell;
 mod commands;
 mod experiment_resume;
 mod outputs;
+mod sizes;
