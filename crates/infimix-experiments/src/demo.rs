@@ -43,7 +43,11 @@ pub fn run(args: &Args, reporter: &dyn Reporter) -> Result<()> {
     if let Some(dir) = args.plot.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
-    infimix_io::write::check_outputs(&[("--plot", Some(&args.plot))], &["--plot"], &[])?;
+    infimix_io::write::check_outputs(
+        &[("--plot", Some(&args.plot))],
+        &[("--plot", plot::FIGURE_EXTENSIONS)],
+        &[],
+    )?;
     let problem = Himmelblau::new();
     let algo = DpRepsParams::default().build(problem.bounds().clone(), args.seed)?;
     let options = RunOptions {

@@ -216,12 +216,12 @@ pub fn check_distinct(outputs: &[(&str, &Path)], inputs: &[(&str, &Path)]) -> Re
 }
 
 /// Checks a command's outputs before its work: each with [`check_output`]
-/// (those named in `figures` must have a figure's extension,
-/// [`crate::figures::FIGURE_EXTENSIONS`]), and all with [`check_distinct`]
+/// (an option listed in `extensions` must have one of its extensions, e.g.
+/// `("--plot", figures::FIGURE_EXTENSIONS)`), and all with [`check_distinct`]
 /// against each other and the inputs. Options not given are `None`.
 pub fn check_outputs(
     outputs: &[(&str, Option<&Path>)],
-    figures: &[&str],
+    extensions: &[(&str, &[&str])],
     inputs: &[(&str, Option<&Path>)],
 ) -> Result<()> {
     fn given<'a>(list: &[(&'a str, Option<&'a Path>)]) -> Vec<(&'a str, &'a Path)> {
@@ -231,10 +231,8 @@ pub fn check_outputs(
     }
     let (outputs, inputs) = (given(outputs), given(inputs));
     for &(name, path) in &outputs {
-        let extensions = figures
-            .contains(&name)
-            .then_some(crate::figures::FIGURE_EXTENSIONS);
-        check_output(path, name, extensions)?;
+        let allowed = extensions.iter().find(|(n, _)| *n == name).map(|e| e.1);
+        check_output(path, name, allowed)?;
     }
     check_distinct(&outputs, &inputs)
 }

@@ -296,7 +296,7 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
             ("--model", args.model.as_deref()),
             ("--plot", args.plot.as_deref()),
         ],
-        &["--plot"],
+        &[("--plot", infimix_io::figures::FIGURE_EXTENSIONS)],
         &[
             ("--input", Some(&args.input)),
             ("--weights", args.weights.as_deref()),

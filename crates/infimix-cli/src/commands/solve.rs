@@ -333,7 +333,7 @@ fn check_solve_outputs(args: &Args, dim: usize) -> Result<()> {
             ("--report", args.report.as_deref()),
             ("--checkpoint", args.checkpoint.as_deref()),
         ],
-        &["--plot"],
+        &[("--plot", infimix_io::figures::FIGURE_EXTENSIONS)],
         &[("--config", args.run.config.as_deref())],
     )
 }
