@@ -412,6 +412,17 @@ pub fn mixture_footprint(n: usize, d: usize, clusters: usize) -> Vec<Part> {
     ]
 }
 
+/// [`check_mixture_memory`] against the memory available now, for the fits
+/// of the library: a fit whose footprint is below 256 MiB is let through
+/// without reading the machine's limits (dp-reps fits small mixtures many
+/// times per iteration).
+pub fn check_mixture_fits(n: usize, d: usize, clusters: usize) -> Result<()> {
+    if total(&mixture_footprint(n, d, clusters)) < 256 << 20 {
+        return Ok(());
+    }
+    check_mixture_memory(n, d, clusters, available_memory())
+}
+
 /// The error when a mixture fit of `n` points in `d` dimensions with at least
 /// `clusters` clusters needs more memory than `available` (see
 /// [`mixture_footprint`]).
@@ -466,6 +477,15 @@ mod tests {
             .and_then(RunSpec::resolve)
             .unwrap()
             .algorithm
+    }
+
+    #[test]
+    fn the_fits_of_the_library_refuse_matrices_no_machine_holds() {
+        check_mixture_fits(1000, 10, 20).unwrap();
+        // 3 points in 30 000 dimensions, a truncation of 200: 600 matrices of
+        // 7.2 GB (4.3 TB), more than a machine has.
+        let e = check_mixture_fits(3, 30_000, 200).unwrap_err().to_string();
+        assert!(e.contains("at most") && e.contains("columns fit"), "{e}");
     }
 
     #[test]

@@ -19,13 +19,17 @@ use crate::niw::check_data;
 
 /// The number of points n and their weights, after [`check_data`]: the given
 /// weights, or 1 for every point when there are none. What every fit does with
-/// its input first.
+/// its input first; it also refuses, before they are allocated, the d x d
+/// matrices of at least `clusters` clusters that do not fit in the memory
+/// available ([`crate::sizes::check_mixture_fits`]).
 pub(crate) fn checked_weights(
     data: &[f64],
     d: usize,
     weights: Option<&[f64]>,
+    clusters: usize,
 ) -> Result<(usize, Vec<f64>)> {
     let n = check_data(data, d, weights)?;
+    crate::sizes::check_mixture_fits(n, d, clusters)?;
     Ok((n, weights.map_or_else(|| vec![1.0; n], |w| w.to_vec())))
 }
 

@@ -308,6 +308,8 @@ pub(crate) fn data_moments(
     weights: Option<&[f64]>,
 ) -> Result<(Vec<f64>, Vec<f64>)> {
     let n = check_data(data, d, weights)?;
+    // The prior's d x d matrices, before they are allocated.
+    crate::sizes::check_mixture_fits(n, d, 0)?;
     let w = |i: usize| weights.map_or(1.0, |w| w[i]);
     let mut stats = WeightedStats::new(d);
     for i in 0..n {

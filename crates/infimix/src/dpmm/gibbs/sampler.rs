@@ -129,7 +129,8 @@ impl GibbsSampler {
     ) -> Result<Self> {
         params.validate()?;
         let d = base.dim();
-        let (n, weights) = checked_weights(data, d, weights)?;
+        // At least the cluster it starts from and the two of a split proposal.
+        let (n, weights) = checked_weights(data, d, weights, (data.len() / d.max(1)).min(3))?;
         let shift = if centre {
             Shift::of_data(data, d, &weights)?
         } else {

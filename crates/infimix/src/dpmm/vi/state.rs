@@ -139,7 +139,7 @@ impl ViState {
         params.validate()?;
         let base = base.into();
         let d = base.dim();
-        let (n, weights) = checked_weights(data, d, weights)?;
+        let (n, weights) = checked_weights(data, d, weights, params.truncation)?;
         let shift = Shift::of_data(data, d, &weights)?;
         let (prior, hyper) = shift.centre_base(base)?.start()?;
         let data = shift.centre(data);
