@@ -6,7 +6,7 @@ use infimix::dpmm::gibbs::{
     Estimate, GibbsFitParams, GibbsParams, GibbsSampler, Init, Variant, fit_gibbs,
 };
 use infimix::metrics::clustering::ari;
-use infimix::niw::{BaseMeasure, NiwHyperprior, NiwPrior};
+use infimix::niw::{NiwHyperprior, NiwPrior};
 use rand::SeedableRng;
 use rand::rngs::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -297,51 +297,16 @@ fn bad_input_is_an_error_not_a_panic() {
 /// learned prior 4 and the data prior "covariance is not positive definite".
 #[test]
 fn a_large_common_offset_gives_the_partition_of_the_centred_data() {
-    let centred = common::offset_clusters(100, 1);
     let params = GibbsFitParams::default();
-    let base = |x: &[f64], learned: bool| -> BaseMeasure {
-        if learned {
-            NiwHyperprior::from_data(x, 2, None).unwrap().into()
-        } else {
-            NiwPrior::from_data(x, 2, None).unwrap().into()
-        }
-    };
-    for learned in [true, false] {
-        let fit = |x: &[f64]| {
-            fit_gibbs(
-                base(x, learned),
-                x,
-                None,
-                &params,
-                &mut ChaCha8Rng::seed_from_u64(3),
-            )
-        };
-        let c = fit(&centred).unwrap();
-        assert_eq!(c.mixture.n_components(), 2);
-        for offset in common::OFFSETS {
-            let what = format!("learned prior {learned}, offset {offset:e}");
-            let f =
-                fit(&common::offset_by(&centred, offset)).unwrap_or_else(|e| panic!("{what}: {e}"));
-            assert_eq!(f.labels, c.labels, "{what}");
-            common::assert_close(f.log_joint, c.log_joint, 1e-5, &what);
-            // Locations come back in the data's frame.
-            for (m, mc) in f.mixture.means().iter().zip(c.mixture.means()) {
-                for (a, b) in m.iter().zip(&mc) {
-                    assert!(
-                        (a - (b + offset)).abs() < 0.2,
-                        "{what}: mean {a} vs {b} + offset"
-                    );
-                }
-            }
-            for (a, b) in f.prior.mu_0().iter().zip(c.prior.mu_0()) {
-                assert!(
-                    (a - (b + offset)).abs() < 0.2,
-                    "{what}: mu_0 {a} vs {b} + offset"
-                );
-            }
-            assert_eq!(f.prior.psi_0().len(), 4);
-        }
-    }
+    common::check_offsets_give_the_centred_fit(|base, x| {
+        let f = fit_gibbs(base, x, None, &params, &mut ChaCha8Rng::seed_from_u64(3))?;
+        Ok(common::OffsetFit {
+            labels: f.labels,
+            score: f.log_joint,
+            means: f.mixture.means(),
+            mu_0: f.prior.mu_0().to_vec(),
+        })
+    });
 }
 
 /// Data too large for the fit's arithmetic and weights whose sum overflows get

@@ -5,7 +5,7 @@
 use infimix::dpmm::concentration::Concentration;
 use infimix::dpmm::mixture::Mixture;
 use infimix::dpmm::vi::{ViFit, ViInit, ViMove, ViParams, ViState, fit_vi};
-use infimix::niw::{BaseMeasure, NiwHyperprior, NiwPrior};
+use infimix::niw::NiwPrior;
 use nalgebra::DMatrix;
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
@@ -502,54 +502,16 @@ fn merges_recover_ten_2d_and_four_4d_clusters() {
 /// 2e15 the two clusters were merged into one.
 #[test]
 fn a_large_common_offset_gives_the_fit_of_the_centred_data() {
-    let centred = common::offset_clusters(100, 1);
     let params = ViParams::default();
-    let base = |x: &[f64], learned: bool| -> BaseMeasure {
-        if learned {
-            NiwHyperprior::from_data(x, 2, None).unwrap().into()
-        } else {
-            NiwPrior::from_data(x, 2, None).unwrap().into()
-        }
-    };
-    for learned in [true, false] {
-        let fit = |x: &[f64]| {
-            fit_vi(
-                base(x, learned),
-                x,
-                None,
-                &params,
-                &mut ChaCha8Rng::seed_from_u64(3),
-            )
-        };
-        let c = fit(&centred).unwrap();
-        assert_eq!(c.mixture.n_components(), 2);
-        for offset in common::OFFSETS {
-            let what = format!("learned prior {learned}, offset {offset:e}");
-            let f =
-                fit(&common::offset_by(&centred, offset)).unwrap_or_else(|e| panic!("{what}: {e}"));
-            assert_eq!(f.labels, c.labels, "{what}");
-            common::assert_close(
-                *f.elbo.last().unwrap(),
-                *c.elbo.last().unwrap(),
-                1e-5,
-                &what,
-            );
-            for (m, mc) in f.mixture.means().iter().zip(c.mixture.means()) {
-                for (a, b) in m.iter().zip(&mc) {
-                    assert!(
-                        (a - (b + offset)).abs() < 0.2,
-                        "{what}: mean {a} vs {b} + offset"
-                    );
-                }
-            }
-            for (a, b) in f.prior.mu_0().iter().zip(c.prior.mu_0()) {
-                assert!(
-                    (a - (b + offset)).abs() < 0.2,
-                    "{what}: mu_0 {a} vs {b} + offset"
-                );
-            }
-        }
-    }
+    common::check_offsets_give_the_centred_fit(|base, x| {
+        let f = fit_vi(base, x, None, &params, &mut ChaCha8Rng::seed_from_u64(3))?;
+        Ok(common::OffsetFit {
+            labels: f.labels,
+            score: *f.elbo.last().unwrap(),
+            means: f.mixture.means(),
+            mu_0: f.prior.mu_0().to_vec(),
+        })
+    });
 }
 
 /// Weights whose sum overflows get an error that says what to change (before:

@@ -128,6 +128,55 @@ pub fn offset_by(x: &[f64], offset: f64) -> Vec<f64> {
     y
 }
 
+/// What the offset tests compare of a fit: its labels, its score (log joint
+/// or ELBO), its component means and the prior's mean mu_0.
+pub struct OffsetFit {
+    pub labels: Vec<usize>,
+    pub score: f64,
+    pub means: Vec<Vec<f64>>,
+    pub mu_0: Vec<f64>,
+}
+
+/// The offset test of a fit method: on [`offset_clusters`] shifted by every
+/// offset of [`OFFSETS`], `fit(base, x)` with the learned hyperprior (the
+/// CLI's default) and the fixed data prior, both built from `x`, gives the
+/// labels of the centred data, its score to 1e-5 and its means and mu_0 plus
+/// the offset.
+pub fn check_offsets_give_the_centred_fit(
+    fit: impl Fn(infimix::niw::BaseMeasure, &[f64]) -> infimix::Result<OffsetFit>,
+) {
+    use infimix::niw::{NiwHyperprior, NiwPrior};
+    let centred = offset_clusters(100, 1);
+    let base = |x: &[f64], learned: bool| -> infimix::niw::BaseMeasure {
+        if learned {
+            NiwHyperprior::from_data(x, 2, None).unwrap().into()
+        } else {
+            NiwPrior::from_data(x, 2, None).unwrap().into()
+        }
+    };
+    for learned in [true, false] {
+        let c = fit(base(&centred, learned), &centred).unwrap();
+        assert_eq!(c.means.len(), 2, "learned prior {learned}: two clusters");
+        for offset in OFFSETS {
+            let what = format!("learned prior {learned}, offset {offset:e}");
+            let x = offset_by(&centred, offset);
+            let f = fit(base(&x, learned), &x).unwrap_or_else(|e| panic!("{what}: {e}"));
+            assert_eq!(f.labels, c.labels, "{what}");
+            assert_close(f.score, c.score, 1e-5, &what);
+            // Locations come back in the data's frame.
+            let located = f.means.iter().zip(&c.means).map(|(m, mc)| (m, mc, "mean"));
+            for (m, mc, name) in located.chain([(&f.mu_0, &c.mu_0, "mu_0")]) {
+                for (a, b) in m.iter().zip(mc) {
+                    assert!(
+                        (a - (b + offset)).abs() < 0.2,
+                        "{what}: {name} {a} vs {b} + offset"
+                    );
+                }
+            }
+        }
+    }
+}
+
 /// |a - b| <= tol (|a| + |b|) / 2, with a message.
 pub fn assert_close(a: f64, b: f64, tol: f64, what: &str) {
     assert!(
