@@ -184,19 +184,24 @@ fn identity(path: &Path) -> Option<PathBuf> {
 /// overwrites its own data. Each entry is (the option's name, the path).
 /// Standard output and devices may be named more than once.
 pub fn check_distinct(outputs: &[(&str, &Path)], inputs: &[(&str, &Path)]) -> Result<()> {
-    let file_key = |p: &Path| -> Option<String> {
-        match target(p).ok()? {
-            Target::Replace(real) => Some(match identity(&real) {
-                Some(id) => format!("{id:?}"),
-                None => std::path::absolute(&real).ok()?.display().to_string(),
-            }),
-            _ => None,
-        }
+    /// A regular file an output replaces: an existing one by its identity, a
+    /// new one by its absolute path.
+    #[derive(PartialEq)]
+    enum Key<I> {
+        Existing(I),
+        New(PathBuf),
+    }
+    let file_key = |p: &Path| match target(p).ok()? {
+        Target::Replace(real) => match identity(&real) {
+            Some(id) => Some(Key::Existing(id)),
+            None => std::path::absolute(&real).ok().map(Key::New),
+        },
+        _ => None,
     };
     for (i, (name, out)) in outputs.iter().enumerate() {
         let Some(key) = file_key(out) else { continue };
         for (in_name, input) in inputs {
-            if identity(input).is_some_and(|id| format!("{id:?}") == key) {
+            if identity(input).is_some_and(|id| key == Key::Existing(id)) {
                 bail!(
                     "{name} {} is the input {in_name}; writing it would destroy the input: choose another file",
                     out.display()
