@@ -5,8 +5,9 @@
 //!
 //! - `-` is standard output;
 //! - an existing path that is not a regular file (a device such as
-//!   `/dev/null`, a FIFO, `/dev/stdout`, anything under `/dev` or `/proc`) is
-//!   written in place: it is opened and written, never replaced;
+//!   `/dev/null`, a FIFO), and a path that names a file descriptor
+//!   (`/dev/stdout`, `/dev/fd/N`, `/proc/self/fd/N`), is written in place: it
+//!   is opened and written, never replaced;
 //! - a regular file, or a path that does not exist yet, after following
 //!   symbolic links (so a link keeps pointing at the file it names, which gets
 //!   the new content), is written to a temporary file in the same directory
@@ -78,10 +79,23 @@ fn follow_links(path: &Path) -> Result<PathBuf> {
     )
 }
 
-/// Whether `path`, as given, names something under `/dev` or `/proc` (devices,
-/// `/dev/stdout`, `/proc/self/fd/1`): always written in place.
-fn is_system_path(path: &Path) -> bool {
-    path.is_absolute() && (path.starts_with("/dev") || path.starts_with("/proc"))
+/// Whether `path`, as given, names an open file descriptor (`/dev/stdout`,
+/// `/dev/stderr`, `/dev/fd/N`, `/proc/self/fd/N`, `/proc/PID/fd/N`): written
+/// in place even when the descriptor is a regular file (a shell's `> file`),
+/// which a rename would detach from the descriptor. Other paths under `/dev`
+/// (e.g. files in `/dev/shm`) are treated like any other path.
+fn names_a_descriptor(path: &Path) -> bool {
+    let c: Vec<_> = path.components().map(|c| c.as_os_str()).collect();
+    let s = |i: usize| c.get(i).and_then(|x| x.to_str());
+    if !path.is_absolute() {
+        return false;
+    }
+    match (s(1), s(2), s(3)) {
+        (Some("dev"), Some("stdin" | "stdout" | "stderr"), None) => true,
+        (Some("dev"), Some("fd"), Some(_)) => true,
+        (Some("proc"), Some(_), Some("fd")) => c.len() == 5,
+        _ => false,
+    }
 }
 
 /// Resolves an output path (see the module's documentation). Refuses a
@@ -98,7 +112,7 @@ pub fn target(path: &Path) -> Result<Target> {
             "{} is a directory; give a file name for the output",
             path.display()
         ),
-        Ok(_) if is_system_path(path) => Ok(Target::InPlace(path.to_path_buf())),
+        Ok(_) if names_a_descriptor(path) => Ok(Target::InPlace(path.to_path_buf())),
         Ok(m) if !m.is_file() => Ok(Target::InPlace(path.to_path_buf())),
         Ok(m) => {
             let real = follow_links(path)?;
@@ -120,7 +134,7 @@ pub fn target(path: &Path) -> Result<Target> {
             }
             Ok(Target::Replace(real))
         }
-        Err(_) if is_system_path(path) => Ok(Target::InPlace(path.to_path_buf())),
+        Err(_) if names_a_descriptor(path) => Ok(Target::InPlace(path.to_path_buf())),
         Err(_) => Ok(Target::Replace(follow_links(path)?)),
     }
 }
@@ -529,6 +543,28 @@ mod tests {
                 .file_type()
                 .is_fifo()
         );
+    }
+
+    #[test]
+    fn descriptors_are_written_in_place_other_system_paths_are_not() {
+        for p in [
+            "/dev/stdout",
+            "/dev/stderr",
+            "/dev/fd/1",
+            "/proc/self/fd/1",
+            "/proc/42/fd/3",
+        ] {
+            assert!(names_a_descriptor(Path::new(p)), "{p}");
+        }
+        for p in [
+            "/dev/shm/run.json",
+            "/dev",
+            "/proc/self/status",
+            "dev/stdout",
+            "/tmp/fd/1",
+        ] {
+            assert!(!names_a_descriptor(Path::new(p)), "{p}");
+        }
     }
 
     #[test]
