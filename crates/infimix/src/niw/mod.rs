@@ -40,6 +40,7 @@ mod cache;
 mod hyper;
 mod posterior;
 mod prior;
+mod resolution;
 mod stats;
 
 pub use cache::ClusterCache;
@@ -47,6 +48,8 @@ pub use hyper::{BaseMeasure, HyperPoint, NiwHyperprior};
 pub use posterior::NiwPosterior;
 pub(crate) use prior::data_moments;
 pub use prior::{NiwParams, NiwPrior, check_data};
+pub(crate) use resolution::dequantised;
+pub use resolution::resolution;
 pub use stats::WeightedStats;
 
 /// The prior and points the tests of every part of this module share.

@@ -269,7 +269,8 @@ impl NiwPrior {
     }
 }
 
-/// The weighted mean and per-coordinate variance of the data (a coordinate of
+/// The weighted mean and per-coordinate variance of the data, dequantised (plus
+/// q_j^2 / 12 for a coordinate of resolution q_j, `resolution`; a coordinate of
 /// zero variance gets 1e-12 (1 + mean^2) so that priors built on it stay proper).
 /// Errors as [`data_moments`] does, and when that floor overflows.
 pub(super) fn mean_and_variance(
@@ -278,6 +279,12 @@ pub(super) fn mean_and_variance(
     weights: Option<&[f64]>,
 ) -> Result<(Vec<f64>, Vec<f64>)> {
     let (mean, mut var) = data_moments(data, d, weights)?;
+    // The variance of the data as the fits see them: dequantised (see
+    // `resolution`); + 0 for every continuous coordinate.
+    let q = super::resolution::resolution(data, d);
+    for (v, &qj) in var.iter_mut().zip(&q) {
+        *v += super::resolution::noise_variance(qj);
+    }
     for j in 0..d {
         if !(var[j] > 0.0) {
             var[j] = 1e-12 * (1.0 + mean[j] * mean[j]);

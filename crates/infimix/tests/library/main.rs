@@ -11,6 +11,7 @@ mod dp_reps;
 mod gibbs;
 mod gibbs_enumeration;
 mod persist;
+mod quantised;
 mod registry;
 mod reps;
 mod robot_tasks;

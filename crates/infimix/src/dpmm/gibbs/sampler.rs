@@ -22,7 +22,10 @@ use crate::dpmm::checked_weights;
 use crate::dpmm::mixture::Mixture;
 use crate::dpmm::shift::Shift;
 use crate::error::Result;
-use crate::niw::{BaseMeasure, ClusterCache, HyperPoint, NiwHyperprior, NiwPrior, WeightedStats};
+use crate::niw::{
+    BaseMeasure, ClusterCache, HyperPoint, NiwHyperprior, NiwPrior, WeightedStats, dequantised,
+    resolution,
+};
 use crate::special::ln_gamma;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
@@ -103,7 +106,10 @@ impl GibbsSampler {
     ///
     /// Data far from the origin are centred first (the reference point of
     /// `dpmm::shift`: the data mean in every coordinate whose mean exceeds 2^20
-    /// standard deviations); this changes nothing but rounding.
+    /// standard deviations); this changes nothing but rounding. Coordinates
+    /// recorded on a lattice (ties, such as grey levels) are dequantised with
+    /// noise drawn from `rng` (`niw::resolution`); continuous data are sampled
+    /// as they are.
     pub fn new<R: Rng + ?Sized>(
         base: impl Into<BaseMeasure>,
         data: &[f64],
@@ -116,8 +122,9 @@ impl GibbsSampler {
     }
 
     /// [`new`](Self::new), with the data centred when they are far from the
-    /// origin only if `centre` (the burn-in on a subsample gets points and a
-    /// prior already in its parent's frame, and must stay in it).
+    /// origin, and dequantised, only if `prepare` (the burn-in on a subsample
+    /// gets points and a prior already in its parent's frame, prepared, and must
+    /// stay so).
     fn build<R: Rng + ?Sized>(
         base: BaseMeasure,
         data: &[f64],
@@ -125,16 +132,16 @@ impl GibbsSampler {
         params: GibbsParams,
         init: &Init,
         rng: &mut R,
-        centre: bool,
+        prepare: bool,
     ) -> Result<Self> {
         params.validate()?;
         let d = base.dim();
         // At least the cluster it starts from and the two of a split proposal.
         let (n, weights) = checked_weights(data, d, weights, (data.len() / d.max(1)).min(3))?;
-        let shift = if centre {
-            Shift::of_data(data, d, &weights)?
+        let (shift, resolution) = if prepare {
+            (Shift::of_data(data, d, &weights)?, resolution(data, d))
         } else {
-            Shift::none()
+            (Shift::none(), vec![0.0; d])
         };
         let (prior, hyper) = shift.centre_base(base)?.start()?;
         let active_points: Vec<usize> = (0..n).filter(|&i| weights[i] > 0.0).collect();
@@ -144,7 +151,7 @@ impl GibbsSampler {
             params,
             d,
             n,
-            data: shift.centre(data).into_owned(),
+            data: dequantised(shift.centre(data), &resolution, rng).into_owned(),
             shift,
             weights,
             active_points,

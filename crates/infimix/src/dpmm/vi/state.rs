@@ -14,7 +14,9 @@ use crate::dpmm::mixture::Mixture;
 use crate::dpmm::shift::Shift;
 use crate::error::{Error, Result};
 use crate::linalg::Cholesky;
-use crate::niw::{BaseMeasure, HyperPoint, NiwHyperprior, NiwPosterior, NiwPrior};
+use crate::niw::{
+    BaseMeasure, HyperPoint, NiwHyperprior, NiwPosterior, NiwPrior, dequantised, resolution,
+};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 use std::borrow::Cow;
@@ -142,7 +144,7 @@ impl ViState {
         let (n, weights) = checked_weights(data, d, weights, params.truncation)?;
         let shift = Shift::of_data(data, d, &weights)?;
         let (prior, hyper) = shift.centre_base(base)?.start()?;
-        let data = shift.centre(data);
+        let data = dequantised(shift.centre(data), &resolution(data, d), rng);
         let total_weight: f64 = weights.iter().sum();
         if !(total_weight > 0.0 && total_weight.is_finite()) {
             return Err(Error::input(format!(
