@@ -246,22 +246,81 @@ pub fn forward_solve_sq_norm_in_place(l: &[f64], d: usize, y: &mut [f64]) -> f64
     sq
 }
 
-/// The inverse of the lower-triangular factor `l` (row-major d x d, as in
-/// [`Cholesky`]), written packed by rows into `out` (length d (d + 1) / 2: row i
-/// holds columns 0..=i). Column by column, L M = I by forward substitution:
-/// M_ii = 1 / L_ii, M_ij = -(sum_{k=j..i-1} L_ik M_kj) / L_ii for i > j.
+/// Where column j of a d x d lower-triangular matrix packed by columns starts:
+/// column j holds rows j..d, so it starts after sum_{c < j} (d - c) entries.
+#[inline]
+pub fn packed_column_start(j: usize, d: usize) -> usize {
+    j * (2 * d + 1 - j) / 2
+}
+
+/// The inverse M = L^{-1} of the lower-triangular factor `l` (row-major d x d, as
+/// in [`Cholesky`]), written packed by columns into `out` (length d (d + 1) / 2;
+/// column j holds rows j..d, see [`packed_column_start`]). Column by column,
+/// L M = I by forward substitution: M_jj = 1 / L_jj, M_ij = -(sum_{k=j..i-1}
+/// L_ik M_kj) / L_ii for i > j.
 pub fn invert_lower_packed(l: &[f64], d: usize, out: &mut [f64]) {
-    let at = |i: usize, j: usize| i * (i + 1) / 2 + j;
     for j in 0..d {
-        out[at(j, j)] = 1.0 / l[j * d + j];
+        let start = packed_column_start(j, d);
+        let col = &mut out[start..start + d - j];
+        col[0] = 1.0 / l[j * d + j];
         for i in j + 1..d {
             let mut s = 0.0;
             for k in j..i {
-                s += l[i * d + k] * out[at(k, j)];
+                s += l[i * d + k] * col[k - j];
             }
-            out[at(i, j)] = -s / l[i * d + i];
+            col[i - j] = -s / l[i * d + i];
         }
     }
+}
+
+/// ||M r||^2 for M lower triangular, packed by columns as
+/// [`invert_lower_packed`] writes it; `y` is scratch of length d = r.len().
+///
+/// y = M r is accumulated column by column, y_i += M_ij r_j for j = 0, 1, ...:
+/// each y_i is the sum sum_{j <= i} M_ij r_j in the order of j, the bits of a
+/// row-by-row dot product, but the inner loop runs down a contiguous column with
+/// no dependence between its additions, so it vectorises (digits, d = 64: row
+/// by row, the Gibbs sampler spent 58% of its time in this product). Then
+/// ||y||^2 in the order i = 0, 1, ....
+///
+/// On x86-64 processors with AVX the same loop is compiled for AVX's four-wide
+/// registers and chosen at run time: the same operations in the same order
+/// (AVX without FMA contracts nothing), so the same bits on every machine.
+#[inline]
+pub fn lower_packed_sq_norm(m: &[f64], r: &[f64], y: &mut [f64]) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the processor supports AVX, checked just above.
+        return unsafe { lower_packed_sq_norm_avx(m, r, y) };
+    }
+    lower_packed_sq_norm_in(m, r, y)
+}
+
+/// [`lower_packed_sq_norm`] compiled with AVX enabled.
+///
+/// # Safety
+/// The processor must support AVX.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+unsafe fn lower_packed_sq_norm_avx(m: &[f64], r: &[f64], y: &mut [f64]) -> f64 {
+    lower_packed_sq_norm_in(m, r, y)
+}
+
+/// The loop of [`lower_packed_sq_norm`], inlined into each compiled variant.
+#[inline(always)]
+fn lower_packed_sq_norm_in(m: &[f64], r: &[f64], y: &mut [f64]) -> f64 {
+    let d = r.len();
+    let y = &mut y[..d];
+    y.fill(0.0);
+    let mut start = 0;
+    for (j, &rj) in r.iter().enumerate() {
+        let col = &m[start..start + d - j];
+        for (yi, &mij) in y[j..].iter_mut().zip(col) {
+            *yi += mij * rj;
+        }
+        start += d - j;
+    }
+    y.iter().fold(0.0, |q, v| q + v * v)
 }
 
 /// 2 sum_i ln L_ii for a factor stored as in [`Cholesky`].
@@ -335,11 +394,13 @@ mod tests {
             let c = Cholesky::from_matrix(&spd(d, 11 + d as u64)).unwrap();
             let mut m = vec![0.0; d * (d + 1) / 2];
             invert_lower_packed(c.as_slice(), d, &mut m);
-            let minv = DMatrix::from_fn(
-                d,
-                d,
-                |i, j| if j <= i { m[i * (i + 1) / 2 + j] } else { 0.0 },
-            );
+            let minv = DMatrix::from_fn(d, d, |i, j| {
+                if j <= i {
+                    m[packed_column_start(j, d) + i - j]
+                } else {
+                    0.0
+                }
+            });
             assert_relative_eq!(
                 &minv * c.l_matrix(),
                 DMatrix::identity(d, d),

@@ -10,9 +10,10 @@ impl ClusterCache {
     /// (x - mu_n)^T Psi_n^{-1} (x - mu_n), with `diff` and `work` of length d.
     /// Always inlined: for d <= 3 it is a few multiplications, called for every
     /// point and cluster of a sweep (the same operations in the same order as
-    /// [`quad_general`](Self::quad_general), so the same bits).
+    /// [`quad_general`](Self::quad_general), so the same bits). L^{-1} is packed
+    /// by columns ([`crate::linalg::invert_lower_packed`]).
     #[inline(always)]
-    pub(crate) fn quad(&self, x: &[f64], diff: &mut [f64], _work: &mut [f64]) -> f64 {
+    pub(crate) fn quad(&self, x: &[f64], diff: &mut [f64], work: &mut [f64]) -> f64 {
         let (mu, m) = (&self.mu_n[..], &self.inv_l[..]);
         match self.d {
             1 => {
@@ -26,32 +27,24 @@ impl ClusterCache {
             }
             3 => {
                 let (a, b, c) = (x[0] - mu[0], x[1] - mu[1], x[2] - mu[2]);
-                let (y0, y1) = (m[0] * a, m[1] * a + m[2] * b);
-                let y2 = m[3] * a + m[4] * b + m[5] * c;
+                let (y0, y1) = (m[0] * a, m[1] * a + m[3] * b);
+                let y2 = m[2] * a + m[4] * b + m[5] * c;
                 y0 * y0 + y1 * y1 + y2 * y2
             }
-            _ => self.quad_general(x, diff),
+            _ => self.quad_general(x, diff, work),
         }
     }
 
-    /// [`quad`](Self::quad) for any d: the squared norm of L^{-1} (x - mu_n), with
-    /// L^{-1} packed row by row.
+    /// [`quad`](Self::quad) for any d: the squared norm of L^{-1} (x - mu_n)
+    /// ([`crate::linalg::lower_packed_sq_norm`]).
     #[inline(never)]
-    fn quad_general(&self, x: &[f64], diff: &mut [f64]) -> f64 {
-        let (d, mu, m) = (self.d, &self.mu_n[..], &self.inv_l[..]);
+    fn quad_general(&self, x: &[f64], diff: &mut [f64], work: &mut [f64]) -> f64 {
+        let (d, mu) = (self.d, &self.mu_n[..]);
         let diff = &mut diff[..d];
         for ((r, &xj), &mj) in diff.iter_mut().zip(&x[..d]).zip(&mu[..d]) {
             *r = xj - mj;
         }
-        let mut q = 0.0;
-        let mut start = 0;
-        for i in 0..d {
-            let row = &m[start..start + i + 1];
-            let y: f64 = row.iter().zip(&diff[..=i]).map(|(a, b)| a * b).sum();
-            q += y * y;
-            start += i + 1;
-        }
-        q
+        crate::linalg::lower_packed_sq_norm(&self.inv_l, diff, work)
     }
 
     /// ln p(x | cluster), the Student-t posterior predictive of one point of
@@ -166,8 +159,43 @@ mod tests {
             for x in pts.chunks(d) {
                 let y: Vec<f64> = x.iter().map(|v| v * 10.0 * rng.random::<f64>()).collect();
                 let q = c.quad(&y, &mut a, &mut b);
-                assert_eq!(q.to_bits(), c.quad_general(&y, &mut a).to_bits(), "d = {d}");
+                assert_eq!(
+                    q.to_bits(),
+                    c.quad_general(&y, &mut a, &mut b).to_bits(),
+                    "d = {d}"
+                );
                 assert!(q > 0.0);
+            }
+        }
+    }
+
+    /// The column-by-column quadratic form has the bits of the plain loop, one
+    /// row's dot product after the other, in every dimension.
+    #[test]
+    fn column_order_has_the_row_by_row_bits() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(5);
+        for d in 1..=13 {
+            let pts: Vec<f64> = (0..30 * d)
+                .map(|_| rng.random::<f64>() * 6.0 - 3.0)
+                .collect();
+            let p = NiwPrior::from_data(&pts, d, None).unwrap();
+            let mut c = ClusterCache::empty(&p);
+            let (mut a, mut b) = (vec![0.0; d], vec![0.0; d]);
+            for x in pts.chunks(d).take(2 * d) {
+                c.add(x, 1.0, &mut a, &mut b);
+            }
+            let at = |i: usize, j: usize| c.inv_l[crate::linalg::packed_column_start(j, d) + i - j];
+            for x in pts.chunks(d) {
+                let y: Vec<f64> = x.iter().map(|v| v * 10.0 * rng.random::<f64>()).collect();
+                let r: Vec<f64> = y.iter().zip(&c.mu_n).map(|(u, m)| u - m).collect();
+                let mut plain = 0.0;
+                for i in 0..d {
+                    let v: f64 = (0..=i).map(|j| at(i, j) * r[j]).sum();
+                    plain += v * v;
+                }
+                let q = c.quad(&y, &mut a, &mut b);
+                assert_eq!(q.to_bits(), plain.to_bits(), "d = {d}");
             }
         }
     }

@@ -322,13 +322,13 @@ impl ViState {
                     nk: vec![0.0; t],
                     sx: vec![0.0; t * d],
                 };
-                let mut diff = vec![0.0; d];
+                let (mut diff, mut y) = (vec![0.0; d], vec![0.0; d]);
                 for (i, &wi) in w.iter().enumerate() {
                     let xi = &x[i * d..(i + 1) * d];
                     let ri = &mut r[i * t..(i + 1) * t];
                     let mut max = f64::NEG_INFINITY;
                     for (rk, row) in ri.iter_mut().zip(table.chunks_exact(stride)) {
-                        let q = inv_factor_quad(xi, &row[..d], &row[d..d + tri], &mut diff);
+                        let q = inv_factor_quad(xi, &row[..d], &row[d..d + tri], &mut diff, &mut y);
                         let rho = row[d + tri] - row[d + tri + 1] * q;
                         max = max.max(rho);
                         *rk = rho;
@@ -363,32 +363,21 @@ impl ViState {
     }
 }
 
-/// ||M (x - m)||^2 for M = L^{-1} packed by rows (see
-/// [`crate::linalg::invert_lower_packed`]); `diff` is scratch of length d.
+/// ||M (x - m)||^2 for M = L^{-1} packed by columns (see
+/// [`crate::linalg::invert_lower_packed`]); `diff` and `y` are scratch of length d.
 #[inline(always)]
-fn inv_factor_quad(x: &[f64], m: &[f64], inv_l: &[f64], diff: &mut [f64]) -> f64 {
+fn inv_factor_quad(x: &[f64], m: &[f64], inv_l: &[f64], diff: &mut [f64], y: &mut [f64]) -> f64 {
     match x.len() {
         2 => {
             let (a, b) = (x[0] - m[0], x[1] - m[1]);
             let (y0, y1) = (inv_l[0] * a, inv_l[1] * a + inv_l[2] * b);
             y0 * y0 + y1 * y1
         }
-        d => {
+        _ => {
             for ((r, &xj), &mj) in diff.iter_mut().zip(x).zip(m) {
                 *r = xj - mj;
             }
-            let mut q = 0.0;
-            let mut start = 0;
-            for i in 0..d {
-                let y: f64 = inv_l[start..start + i + 1]
-                    .iter()
-                    .zip(&diff[..=i])
-                    .map(|(a, b)| a * b)
-                    .sum();
-                q += y * y;
-                start += i + 1;
-            }
-            q
+            crate::linalg::lower_packed_sq_norm(inv_l, diff, y)
         }
     }
 }
