@@ -29,7 +29,10 @@ use std::path::{Path, PathBuf};
 The defaults work on data of any scale, and in any dimension the prior's cluster scale and \
 shape are learned from the data (--prior learned), the concentration alpha under a \
 Gamma(1, 1) prior, and Gibbs starts from a burn-in on 2000 random points. Weights are \
-multiplicities; relative weights need --relative-weights.\n\n\
+multiplicities; relative weights need --relative-weights. A column recorded on a lattice \
+(integers such as grey levels or counts, fixed decimals, with repeated values) is fitted as \
+the continuous values it rounds: uniform noise within one lattice step is added once, drawn \
+from --seed, so that ties do not become clusters.\n\n\
 Example:\n  infimix cluster --input data.csv --labels labels.csv --model model.json --plot clusters.png"
 )]
 pub struct Args {
