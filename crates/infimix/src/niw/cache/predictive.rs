@@ -142,37 +142,10 @@ mod tests {
         }
     }
 
+    /// The unrolled forms (d <= 3) and the column-by-column one have the bits of
+    /// the plain loop, one row's dot product after the other, in every dimension.
     #[test]
-    fn unrolled_quadratic_forms_have_the_general_loops_bits() {
-        use rand::{RngExt, SeedableRng};
-        let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(3);
-        for d in 1..=4 {
-            let pts: Vec<f64> = (0..20 * d)
-                .map(|_| rng.random::<f64>() * 6.0 - 3.0)
-                .collect();
-            let p = NiwPrior::from_data(&pts, d, None).unwrap();
-            let mut c = ClusterCache::empty(&p);
-            let (mut a, mut b) = (vec![0.0; d], vec![0.0; d]);
-            for x in pts.chunks(d).take(7) {
-                c.add(x, 1.0, &mut a, &mut b);
-            }
-            for x in pts.chunks(d) {
-                let y: Vec<f64> = x.iter().map(|v| v * 10.0 * rng.random::<f64>()).collect();
-                let q = c.quad(&y, &mut a, &mut b);
-                assert_eq!(
-                    q.to_bits(),
-                    c.quad_general(&y, &mut a, &mut b).to_bits(),
-                    "d = {d}"
-                );
-                assert!(q > 0.0);
-            }
-        }
-    }
-
-    /// The column-by-column quadratic form has the bits of the plain loop, one
-    /// row's dot product after the other, in every dimension.
-    #[test]
-    fn column_order_has_the_row_by_row_bits() {
+    fn quadratic_forms_have_the_row_by_row_bits() {
         use rand::{RngExt, SeedableRng};
         let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(5);
         for d in 1..=13 {
@@ -182,7 +155,7 @@ mod tests {
             let p = NiwPrior::from_data(&pts, d, None).unwrap();
             let mut c = ClusterCache::empty(&p);
             let (mut a, mut b) = (vec![0.0; d], vec![0.0; d]);
-            for x in pts.chunks(d).take(2 * d) {
+            for x in pts.chunks(d).take(2 * d + 5) {
                 c.add(x, 1.0, &mut a, &mut b);
             }
             let at = |i: usize, j: usize| c.inv_l[crate::linalg::packed_column_start(j, d) + i - j];
@@ -196,6 +169,9 @@ mod tests {
                 }
                 let q = c.quad(&y, &mut a, &mut b);
                 assert_eq!(q.to_bits(), plain.to_bits(), "d = {d}");
+                let general = c.quad_general(&y, &mut a, &mut b);
+                assert_eq!(general.to_bits(), plain.to_bits(), "d = {d}");
+                assert!(q > 0.0);
             }
         }
     }
