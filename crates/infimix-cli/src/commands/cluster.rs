@@ -43,7 +43,9 @@ pub struct Args {
     pub input: PathBuf,
 
     /// Where to write the labels: one integer per line, in input order; clusters are
-    /// numbered 0, 1, ... by decreasing weight.
+    /// numbered 0, 1, ... by decreasing weight. Each point gets its most probable
+    /// cluster of the fitted model (Gibbs: of the chosen state's mixture; VI: its
+    /// largest responsibility).
     #[arg(long, short, value_name = "FILE")]
     pub labels: PathBuf,
 

@@ -102,7 +102,9 @@ pub(super) fn fit_one(
     if let Some(e) = err {
         return Err(e.into());
     }
-    let final_ari = ari(&data.truth, &chain.labels)?;
+    // The chosen state's partition, as the traces above and the thesis's
+    // figures (the fit's argmax labels differ only at the clusters' borders).
+    let final_ari = ari(&data.truth, &chain.state_labels)?;
     let weights = chain.mixture.weights();
     let big_clusters = weights.iter().filter(|&&w| w > BIG).count();
     let means = chain.mixture.means();
@@ -110,7 +112,7 @@ pub(super) fn fit_one(
     // Majority label of each true cluster (ties: the smaller label).
     let k = weights.len();
     let mut counts = vec![vec![0usize; k]; n_true];
-    for (&t, &l) in data.truth.iter().zip(&chain.labels) {
+    for (&t, &l) in data.truth.iter().zip(&chain.state_labels) {
         counts[t][l] += 1;
     }
     let matched: Vec<usize> = counts
@@ -154,7 +156,7 @@ pub(super) fn fit_one(
             ari_trace,
             k_trace,
             big_trace,
-            labels: chain.labels,
+            labels: chain.state_labels,
             mixture: Some(chain.mixture),
         },
     })

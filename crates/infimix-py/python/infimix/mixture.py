@@ -109,8 +109,11 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
     n_components_ : int
         The number of occupied components.
     labels_ : ndarray of shape (n_samples,)
-        The component of each training row in the fitted partition (what
-        :meth:`fit_predict` returns).
+        The component of each training row (what :meth:`fit_predict` returns):
+        Gibbs, its most probable component of the fitted mixture (as
+        :meth:`predict`; the chosen state's own labels are draws, which put
+        some rows between overlapping clusters in the less probable one); VI,
+        its largest responsibility.
     converged_ : bool or None
         VI: whether the stopping rule was met before ``max_iter``. Gibbs: None
         (a Gibbs chain has no stopping rule; it runs ``max_iter`` sweeps).
@@ -184,10 +187,10 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
         return self
 
     def fit_predict(self, X, y=None, sample_weight=None):
-        """Fit the mixture and return the component of each row in the fitted
-        partition (``labels_``). :meth:`predict` on the same rows assigns each
-        to its most probable component of the fitted mixture, which agrees
-        except, rarely, at component borders."""
+        """Fit the mixture and return the component of each row (``labels_``):
+        Gibbs, the same as :meth:`predict` on the same rows; VI, the largest
+        responsibility, which agrees with :meth:`predict` except, rarely, at
+        component borders."""
         self._fit(X, sample_weight)
         return self.labels_
 

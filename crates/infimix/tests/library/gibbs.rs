@@ -234,6 +234,49 @@ fn zero_weight_points_sit_out_and_are_labelled_afterwards() {
     assert!(ari(&fit.labels, &truth).unwrap() > 0.98);
 }
 
+/// The fit's labels are the Bayes classifier of its mixture (each point to its
+/// most probable component); the chosen state's own labels are draws, which put
+/// some points between two overlapping clusters in the less probable one.
+#[test]
+fn labels_are_the_mixtures_argmax_and_beat_the_sampled_ones_on_overlaps() {
+    // Two unit-variance 2-D Gaussians 2.5 apart, 400 points each.
+    let mut rng = ChaCha8Rng::seed_from_u64(21);
+    let (mut x, mut truth) = (Vec::new(), Vec::new());
+    for (k, c) in [[0.0, 0.0], [2.5, 0.0]].iter().enumerate() {
+        for _ in 0..400 {
+            for cj in c {
+                let z: f64 = StandardNormal.sample(&mut rng);
+                x.push(cj + z);
+            }
+            truth.push(k);
+        }
+    }
+    let prior = NiwHyperprior::from_data(&x, 2, None).unwrap();
+    let fit = fit_gibbs(
+        prior,
+        &x,
+        None,
+        &GibbsFitParams::default(),
+        &mut ChaCha8Rng::seed_from_u64(4),
+    )
+    .unwrap();
+    assert_eq!(fit.mixture.n_components(), 2);
+    let predicted: Vec<usize> = x.chunks(2).map(|p| fit.mixture.predict(p)).collect();
+    assert_eq!(fit.labels, predicted);
+    let moved = fit
+        .labels
+        .iter()
+        .zip(&fit.state_labels)
+        .filter(|(a, b)| a != b)
+        .count();
+    assert!(moved > 0, "the sampled labels are the argmax labels");
+    let (argmax, sampled) = (
+        ari(&fit.labels, &truth).unwrap(),
+        ari(&fit.state_labels, &truth).unwrap(),
+    );
+    assert!(argmax > sampled, "argmax ARI {argmax} <= sampled {sampled}");
+}
+
 #[test]
 fn bad_input_is_an_error_not_a_panic() {
     let prior = NiwPrior::new(vec![0.0, 0.0], 1.0, vec![1.0, 0.0, 0.0, 1.0], 3.0).unwrap();

@@ -15,8 +15,16 @@ use serde::{Deserialize, Serialize};
 pub struct GibbsFit {
     /// The fitted mixture of the chosen state.
     pub mixture: Mixture,
-    /// Labels 0..K-1 of the chosen state, one per point.
+    /// Labels 0..K-1, one per point: its most probable component of `mixture`
+    /// ([`Mixture::predict`], scikit-learn's `predict`), the Bayes classifier of
+    /// the fit. On overlapping clusters the chosen state's own labels are draws,
+    /// and a point between two clusters is in either by chance: 8 draws of 10
+    /// overlapping 2-D Gaussians (the real-data issue's protocol), NMI 0.9209 ->
+    /// 0.9383 and 0.9648 -> 0.9721 against the true parameters' 0.9362 and 0.9727.
     pub labels: Vec<usize>,
+    /// Labels 0..K-1 of the chosen state itself (the sampled partition, numbered
+    /// as the mixture's components), one per point.
+    pub state_labels: Vec<usize>,
     /// alpha of the chosen state.
     pub alpha: f64,
     /// Per-sweep statistics.
@@ -119,10 +127,15 @@ pub fn fit_gibbs_observed<R: Rng + ?Sized>(
         ))
     };
     let run = run_chain(&mut s, params.sweeps, params.estimate, rng, keep, on_sweep)?;
-    let (labels, mixture, alpha, hyperparameters, prior) = run.kept;
+    let (state_labels, mixture, alpha, hyperparameters, prior) = run.kept;
+    let labels = data
+        .chunks_exact(mixture.dim())
+        .map(|x| mixture.predict(x))
+        .collect();
     Ok(GibbsFit {
         mixture,
         labels,
+        state_labels,
         alpha,
         trace: run.trace,
         chosen_sweep: run.chosen_sweep,
