@@ -493,6 +493,44 @@ fn merges_recover_ten_2d_and_four_4d_clusters() {
     }
 }
 
+/// One Gaussian started as a core and two pieces on either side (2-D, 20 000
+/// points: x_0 < -1, |x_0| <= 1, x_0 > 1): merging the core with one piece loses
+/// ELBO while the other piece still overlaps it, so only the merge of all three
+/// ends at the one cluster there is.
+#[test]
+fn a_core_and_two_pieces_are_merged_into_one() {
+    let (data, _) = blobs(20_000, &[vec![0.0, 0.0]], 1.0, 90);
+    let t = 3;
+    let r: Vec<f64> = data
+        .chunks(2)
+        .flat_map(|x| {
+            let k = if x[0] < -1.0 {
+                1
+            } else if x[0] > 1.0 {
+                2
+            } else {
+                0
+            };
+            (0..t).map(move |j| if j == k { 1.0 } else { 0.0 })
+        })
+        .collect();
+    let prior = NiwPrior::from_data(&data, 2, None).unwrap();
+    let p = ViParams {
+        truncation: t,
+        init: ViInit::Responsibilities(r),
+        ..ViParams::default()
+    };
+    let f = fit_with(&prior, &data, None, &p, 0);
+    assert_eq!(f.mixture.n_components(), 1, "{:?}", f.mixture.weights());
+    assert!(
+        f.trace
+            .iter()
+            .any(|s| matches!(s.kind, ViMove::MergeThree { .. })),
+        "no merge of three"
+    );
+    assert_non_decreasing(&f.elbo, "core and pieces");
+}
+
 /// Data with a large common offset (two clusters 10 sd apart around 1e14, as
 /// Unix times in microseconds are) get the partition and, to rounding, the
 /// ELBO of the same data centred, for the learned prior (the CLI's default)

@@ -21,7 +21,15 @@ impl ViState {
     /// 2. up to `merge_trials` merges of pairs of active components, closest pairs
     ///    first by the Bhattacharyya distance of their expected Gaussians, a
     ///    component taking part in at most one accepted merge per round: the
-    ///    responsibilities of the later stick are added to the earlier one's.
+    ///    responsibilities of the later stick are added to the earlier one's;
+    /// 3. when no merge of a pair was accepted, up to `merge_trials` merges of
+    ///    three components, each the union of two of those pairs that share one
+    ///    component (in the order of the pairs): one Gaussian fitted as a core
+    ///    and two pieces on either side loses a little ELBO with each merge of two
+    ///    (the merged component and the other piece still overlap) and gains with
+    ///    the merge of all three (five well-separated 2-D Gaussians, n = 2e5: each
+    ///    pairwise merge of such a core and piece lost 11-25 nats, the fit kept
+    ///    11 components).
     ///
     /// Returns the accepted iterations (each also appended to the ELBO trace). Does
     /// nothing before the first [`step`](Self::step).
@@ -67,7 +75,7 @@ impl ViState {
         let mut pairs = self.merge_candidates()?;
         pairs.truncate(self.params().merge_trials);
         let mut touched = vec![false; t];
-        for (into, from) in pairs {
+        for &(into, from) in &pairs {
             if self.n_iter() >= self.params().max_iter {
                 break;
             }
@@ -83,6 +91,31 @@ impl ViState {
             if let Some(st) = moved {
                 touched[into] = true;
                 touched[from] = true;
+                accepted.push(st);
+            }
+        }
+        if touched.iter().any(|&v| v) {
+            return Ok(accepted);
+        }
+        for [into, a, b] in merge_triples(&pairs, self.params().merge_trials) {
+            if self.n_iter() >= self.params().max_iter {
+                break;
+            }
+            if touched[into] || touched[a] || touched[b] {
+                continue;
+            }
+            let kind = ViMove::MergeThree { into, from: [a, b] };
+            let moved = self.try_move(kind, min_gain, |resp, t| {
+                for chunk in resp.chunks_exact_mut(t) {
+                    chunk[into] += chunk[a] + chunk[b];
+                    chunk[a] = 0.0;
+                    chunk[b] = 0.0;
+                }
+            })?;
+            if let Some(st) = moved {
+                for k in [into, a, b] {
+                    touched[k] = true;
+                }
                 accepted.push(st);
             }
         }
@@ -123,5 +156,50 @@ impl ViState {
         }
         scored.sort_by(|x, y| x.0.total_cmp(&y.0).then((x.1, x.2).cmp(&(y.1, y.2))));
         Ok(scored.into_iter().map(|(_, a, b)| (a, b)).collect())
+    }
+}
+
+/// Up to `limit` triples [into, a, b] (into < a < b), each the union of two of
+/// the candidate `pairs` that share exactly one component, in the order of the
+/// pairs (the pair found first, then its partner), without repeats.
+fn merge_triples(pairs: &[(usize, usize)], limit: usize) -> Vec<[usize; 3]> {
+    let mut triples: Vec<[usize; 3]> = Vec::new();
+    if limit == 0 {
+        return triples;
+    }
+    for (i, &(a, b)) in pairs.iter().enumerate() {
+        for &(c, e) in &pairs[i + 1..] {
+            let shared = [c, e].iter().filter(|&&k| k == a || k == b).count();
+            if shared != 1 {
+                continue;
+            }
+            let mut t = [a, b, if c == a || c == b { e } else { c }];
+            t.sort_unstable();
+            if !triples.contains(&t) {
+                triples.push(t);
+            }
+            if triples.len() == limit {
+                return triples;
+            }
+        }
+    }
+    triples
+}
+
+#[cfg(test)]
+mod tests {
+    use super::merge_triples;
+
+    #[test]
+    fn triples_are_pairs_sharing_one_component_in_the_pairs_order() {
+        let pairs = [(2, 10), (3, 8), (2, 7), (4, 6), (3, 9), (7, 10)];
+        assert_eq!(
+            merge_triples(&pairs, 10),
+            vec![[2, 7, 10], [3, 8, 9]],
+            "(2, 10) with (2, 7) and with (7, 10) is one triple"
+        );
+        assert_eq!(merge_triples(&pairs, 1), vec![[2, 7, 10]]);
+        assert!(merge_triples(&pairs, 0).is_empty());
+        assert!(merge_triples(&[(0, 1), (2, 3)], 10).is_empty());
     }
 }

@@ -62,6 +62,10 @@
 //! iteration by less than [`MOVE_RETRY`] |L| is judged after a second one (at N =
 //! 1e5 one Gaussian left in three overlapping components had its merges refused
 //! at -1.1 and -3.8 nats after one iteration, and was merged with the second).
+//! When no pair merges, triples made of two close pairs that share a component
+//! are proposed: a Gaussian fitted as a core and two pieces on either side loses
+//! ELBO with every merge of two (at N = 2e5, 11 to 25 nats after two iterations)
+//! and gains with the merge of all three.
 //!
 //! **Fitted mixture.** Components with N_k <= `prune_fraction` W (default 1e-3 of
 //! the total weight W) are left out; the others get weights E\[pi_k\] renormalised

@@ -54,6 +54,14 @@ pub enum ViMove {
         /// The component emptied.
         from: usize,
     },
+    /// An accepted merge of three components: the responsibilities of both
+    /// `from` were added to those of `into` before the iteration.
+    MergeThree {
+        /// The component that kept the merged responsibilities.
+        into: usize,
+        /// The components emptied.
+        from: [usize; 2],
+    },
     /// An accepted relabelling of the components by decreasing N_k.
     Reorder,
 }
