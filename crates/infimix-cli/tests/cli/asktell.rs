@@ -20,11 +20,7 @@ fn status_json(state: &Path) -> serde_json::Value {
         .args(["status", "--json", "--state", path_str(state)])
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    common::assert_success(&out);
     serde_json::from_slice(&out.stdout).unwrap()
 }
 
@@ -34,11 +30,7 @@ fn ask(state: &Path) -> String {
         .args(["ask", "--state", path_str(state)])
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    common::assert_success(&out);
     String::from_utf8(out.stdout).unwrap()
 }
 

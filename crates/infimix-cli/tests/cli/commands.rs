@@ -4,6 +4,8 @@ use assert_cmd::Command;
 use std::fs;
 use std::path::{Path, PathBuf};
 
+use super::common;
+
 fn infimix() -> Command {
     let mut c = Command::cargo_bin("infimix").unwrap();
     c.arg("--quiet");
@@ -67,11 +69,7 @@ fn cluster_writes_labels_model_and_plot() {
         .arg(&plot)
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    common::assert_success(&out);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(stdout.contains("3 clusters"), "{stdout}");
 
@@ -275,11 +273,7 @@ fn same_seed_same_output() {
             .arg(&model)
             .output()
             .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        common::assert_success(&out);
         (
             fs::read(labels).unwrap(),
             fs::read(model).unwrap(),
@@ -313,11 +307,7 @@ fn weights_and_thesis_prior_and_vi() {
             .arg(&model)
             .output()
             .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        common::assert_success(&out);
         assert_eq!(read_labels(&labels).len(), 30);
         let m: serde_json::Value =
             serde_json::from_str(&fs::read_to_string(&model).unwrap()).unwrap();
@@ -512,11 +502,7 @@ fn experiment_commands_write_into_their_output_directory() {
         .arg(&plot)
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    common::assert_success(&out);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
         stdout.contains("dp-reps on himmelblau (seed 1)"),

@@ -75,11 +75,7 @@ fn init_of_a_dimension_that_cannot_fit_is_refused_and_writes_nothing() {
         "--upper",
         "5",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    common::assert_success(&out);
 }
 
 #[test]
@@ -133,11 +129,7 @@ fn an_archive_larger_than_the_budget_keeps_every_point() {
     )
     .unwrap();
     let out = limited(&["solve", "--config", p(&run)]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    common::assert_success(&out);
 }
 
 #[test]

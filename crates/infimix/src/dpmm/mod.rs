@@ -33,6 +33,23 @@ pub(crate) fn checked_weights(
     Ok((n, weights.map_or_else(|| vec![1.0; n], |w| w.to_vec())))
 }
 
+/// The points as a fit works on them, and the reference point subtracted: the
+/// data centred when they are far from the origin ([`shift::Shift::of_data`]),
+/// then dequantised where they lie on a lattice ([`crate::niw::resolution`]:
+/// noise drawn from `rng`; continuous data come back as given, with no draw).
+/// `weights` are the checked weights of [`checked_weights`].
+pub(crate) fn prepared_data<'a, R: rand::Rng + ?Sized>(
+    data: &'a [f64],
+    d: usize,
+    weights: &[f64],
+    rng: &mut R,
+) -> Result<(shift::Shift, std::borrow::Cow<'a, [f64]>)> {
+    let shift = shift::Shift::of_data(data, d, weights)?;
+    let q = crate::niw::resolution(data, d);
+    let x = crate::niw::dequantised(shift.centre(data), &q, rng);
+    Ok((shift, x))
+}
+
 /// The squared Euclidean distance |a - b|^2.
 #[inline]
 pub(crate) fn sq_dist(a: &[f64], b: &[f64]) -> f64 {

@@ -9,6 +9,17 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant, SystemTime};
 
+/// Asserts that a finished command exited with status 0, showing its stderr
+/// when it did not.
+#[track_caller]
+pub fn assert_success(out: &std::process::Output) {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
 /// The `infimix` binary built for the tests.
 pub fn bin() -> PathBuf {
     assert_cmd::cargo::cargo_bin("infimix")

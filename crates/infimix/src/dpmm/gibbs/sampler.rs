@@ -18,14 +18,11 @@ use split_merge::SplitMerge;
 use super::params::{GibbsParams, Init, Variant, Weighting};
 use crate::dist::mvnormal::MvNormal;
 use crate::dpmm::categorical::{LazyCategorical, sample_log_categorical};
-use crate::dpmm::checked_weights;
 use crate::dpmm::mixture::Mixture;
 use crate::dpmm::shift::Shift;
+use crate::dpmm::{checked_weights, prepared_data};
 use crate::error::Result;
-use crate::niw::{
-    BaseMeasure, ClusterCache, HyperPoint, NiwHyperprior, NiwPrior, WeightedStats, dequantised,
-    resolution,
-};
+use crate::niw::{BaseMeasure, ClusterCache, HyperPoint, NiwHyperprior, NiwPrior, WeightedStats};
 use crate::special::ln_gamma;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
@@ -138,10 +135,10 @@ impl GibbsSampler {
         let d = base.dim();
         // At least the cluster it starts from and the two of a split proposal.
         let (n, weights) = checked_weights(data, d, weights, (data.len() / d.max(1)).min(3))?;
-        let (shift, resolution) = if prepare {
-            (Shift::of_data(data, d, &weights)?, resolution(data, d))
+        let (shift, points) = if prepare {
+            prepared_data(data, d, &weights, rng)?
         } else {
-            (Shift::none(), vec![0.0; d])
+            (Shift::none(), Cow::Borrowed(data))
         };
         let (prior, hyper) = shift.centre_base(base)?.start()?;
         let active_points: Vec<usize> = (0..n).filter(|&i| weights[i] > 0.0).collect();
@@ -151,7 +148,7 @@ impl GibbsSampler {
             params,
             d,
             n,
-            data: dequantised(shift.centre(data), &resolution, rng).into_owned(),
+            data: points.into_owned(),
             shift,
             weights,
             active_points,

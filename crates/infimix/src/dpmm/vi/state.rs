@@ -8,15 +8,13 @@ mod updates;
 use super::MOVE_RETRY;
 use super::init::initial_responsibilities;
 use super::params::ViParams;
-use crate::dpmm::checked_weights;
 use crate::dpmm::concentration::Concentration;
 use crate::dpmm::mixture::Mixture;
 use crate::dpmm::shift::Shift;
+use crate::dpmm::{checked_weights, prepared_data};
 use crate::error::{Error, Result};
 use crate::linalg::Cholesky;
-use crate::niw::{
-    BaseMeasure, HyperPoint, NiwHyperprior, NiwPosterior, NiwPrior, dequantised, resolution,
-};
+use crate::niw::{BaseMeasure, HyperPoint, NiwHyperprior, NiwPosterior, NiwPrior};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 use std::borrow::Cow;
@@ -150,9 +148,8 @@ impl ViState {
         let base = base.into();
         let d = base.dim();
         let (n, weights) = checked_weights(data, d, weights, params.truncation)?;
-        let shift = Shift::of_data(data, d, &weights)?;
+        let (shift, data) = prepared_data(data, d, &weights, rng)?;
         let (prior, hyper) = shift.centre_base(base)?.start()?;
-        let data = dequantised(shift.centre(data), &resolution(data, d), rng);
         let total_weight: f64 = weights.iter().sum();
         if !(total_weight > 0.0 && total_weight.is_finite()) {
             return Err(Error::input(format!(
