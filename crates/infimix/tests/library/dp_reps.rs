@@ -418,3 +418,52 @@ fn probation_finds_every_funnel_in_ten_dimensions() {
         .collect();
     assert_eq!(found.len(), 4, "{:?}", a.solutions());
 }
+
+/// The opt-in for quadratic basins in 6 dimensions and more: with
+/// `exploration.novelty_from_dim = 6` and a population of 10 (d + 3) (the
+/// shape learned over batches), seed 7 of 10-D funnels finds all four, where
+/// the defaults find 3 of them in the whole budget. A save and load once a
+/// basin is modelled continues to the same run (the models are in the state).
+#[test]
+fn novelty_finds_the_funnel_that_rewards_hide() {
+    use infimix::problems::funnels::Funnels;
+    use infimix::search::algorithms::dp_reps::DpRepsSaved;
+    let p = Funnels::new(10, 4, 7).unwrap();
+    let mut params = DpRepsParams {
+        population: Some(130),
+        ..DpRepsParams::default()
+    };
+    params.exploration.novelty_from_dim = Some(6);
+    let mut a = params.build(p.bounds().clone(), 7).unwrap();
+    let mut checked_save = false;
+    while a.evaluations() < 100_000 && a.stop_reasons().is_empty() {
+        let xs = a.ask().unwrap();
+        let r: Vec<f64> = xs.iter().map(|x| p.evaluate(x)).collect();
+        a.tell(&r).unwrap();
+        let saved = serde_json::to_value(DpRepsSaved::from(&a)).unwrap();
+        if !checked_save && saved.get("basins").is_some() {
+            checked_save = true;
+            let mut b = serde_json::from_value::<DpRepsSaved>(saved)
+                .unwrap()
+                .restore()
+                .unwrap();
+            let mut a2 = a.clone();
+            for _ in 0..5 {
+                let xs = a2.ask().unwrap();
+                assert_eq!(xs, b.ask().unwrap());
+                let r: Vec<f64> = xs.iter().map(|x| p.evaluate(x)).collect();
+                a2.tell(&r).unwrap();
+                b.tell(&r).unwrap();
+            }
+            assert_eq!(a2.solutions(), b.solutions());
+        }
+    }
+    assert!(checked_save);
+    let found: std::collections::BTreeSet<usize> = a
+        .solutions()
+        .iter()
+        .filter(|s| s.reward > -1e-3)
+        .filter_map(|s| p.basin(&s.x))
+        .collect();
+    assert_eq!(found.len(), 4, "{:?}", a.solutions());
+}

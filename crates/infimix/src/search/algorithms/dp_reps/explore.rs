@@ -4,6 +4,7 @@
 //! basin (step 1 and the exploration half of step 3 of the iteration).
 
 use super::DpReps;
+use super::basins::novelty;
 use super::subpolicy::{SubPolicy, Suspect, mahalanobis2};
 use crate::error::Result;
 use crate::linalg::{Cholesky, euclidean as dist};
@@ -39,6 +40,9 @@ pub(super) struct Candidate {
     pub(super) tests: Vec<HillValleyTest>,
     /// The tests passed so far; `tests[passed]` is evaluated next.
     pub(super) passed: usize,
+    /// Its anchor's novelty, when the exploration had basin models to measure
+    /// it against ([`super::basins`]).
+    pub(super) novelty: Option<f64>,
 }
 
 /// One hill-valley test of a candidate against a reference.
@@ -54,10 +58,15 @@ pub(super) struct HillValleyTest {
     pub(super) probes: Vec<Vec<f64>>,
 }
 
-/// `|x - y|^2 / (R(y) - R(x))` of a sub-policy on probation: its anchor `x`
-/// and reference `y` (infinite when the anchor is the better).
+/// How little a found basin explains a sub-policy on probation: its anchor's
+/// novelty when basins were modelled ([`super::basins`]), else
+/// `|x - y|^2 / (R(y) - R(x))` for its anchor `x` and reference `y` (infinite
+/// when the anchor is the better).
 fn probation_score(c: &SubPolicy) -> f64 {
     match &c.suspect {
+        Some(Suspect {
+            novelty: Some(v), ..
+        }) => *v,
         Some(p) if p.reference_reward > c.best_reward => {
             p.start * p.start / (p.reference_reward - c.best_reward)
         }
@@ -130,7 +139,22 @@ impl DpReps {
         live: &[SubPolicy],
         rng: &mut ChaCha8Rng,
     ) -> Result<Vec<Candidate>> {
-        let sol = self.explore_weights(rewards)?;
+        // Once basins are modelled, in `exploration.novelty_from_dim`
+        // dimensions or more, the samples they do not explain carry the
+        // weight, the anchors and the probation (module docs of `basins`).
+        let novel = if self
+            .params
+            .exploration
+            .novelty_from_dim
+            .is_some_and(|m| self.bounds.dim() >= m)
+        {
+            novelty(&self.basins, points, rewards)
+        } else {
+            None
+        };
+        let modelled = novel.is_some();
+        let nu = novel.unwrap_or_else(|| rewards.to_vec());
+        let sol = self.explore_weights(&nu)?;
         let lower = self.bounds.lower.clone();
         let widths = self.widths.clone();
         let whiten = move |x: &[f64], out: &mut [f64]| {
@@ -162,7 +186,7 @@ impl DpReps {
             base.spread = None;
             // Anchors: the cluster's best samples (the first is `base.best_x`).
             let mut anchors = m.clone();
-            anchors.sort_by(|&a, &b| rewards[b].total_cmp(&rewards[a]));
+            anchors.sort_by(|&a, &b| nu[b].total_cmp(&nu[a]));
             anchors.truncate(self.params.exploration.anchors.max(1));
             for (a, &i) in anchors.iter().enumerate() {
                 let x = &points[i];
@@ -209,6 +233,7 @@ impl DpReps {
                     comp,
                     tests,
                     passed: 0,
+                    novelty: modelled.then_some(nu[i]),
                 });
             }
         }
@@ -263,9 +288,9 @@ impl DpReps {
     }
 
     /// Keeps `cand`, just rejected by a found solution, as the round's
-    /// candidate for probation (see [`super::subpolicy::Suspect`]) if its
-    /// reference's slope explains it less than the one kept: the larger
-    /// `|x - y|^2 / (R(y) - R(x))`. On a quadratic top at `y` that ratio is the
+    /// candidate for probation (see [`super::subpolicy::Suspect`]) if the found
+    /// basins explain it less than the one kept: the larger novelty once basins
+    /// are modelled, before that the larger `|x - y|^2 / (R(y) - R(x))`. On a quadratic top at `y` that ratio is the
     /// same for every point of the slope (the inverse curvature), so a
     /// candidate whose reward is too high for its distance from `y` lies near
     /// another top. (The best-rewarded rejected candidate instead lies, most
@@ -283,6 +308,7 @@ impl DpReps {
             reference: reference.clone(),
             reference_reward: test.reward,
             start: dist(&comp.best_x, reference),
+            novelty: cand.novelty,
             retest: None,
             cleared: false,
         });

@@ -48,6 +48,7 @@
 //! duplicates, keeping those within `report_tolerance` of the best reward.
 
 mod archive;
+mod basins;
 mod explore;
 mod params;
 mod saved;
@@ -124,6 +125,9 @@ pub struct DpReps {
     /// solution, on probation should the round spawn nothing
     /// ([`subpolicy::Suspect`]).
     rejected: Option<Box<SubPolicy>>,
+    /// The basins of the good solutions sub-policies converged on, which the
+    /// exploration's novelty is measured against ([`basins`]).
+    basins: Vec<basins::BasinModel>,
 }
 
 impl DpReps {
@@ -149,6 +153,7 @@ impl DpReps {
             empty_explorations: 0,
             round_spawned: 0,
             rejected: None,
+            basins: Vec::new(),
         })
     }
 
@@ -346,6 +351,13 @@ impl DpReps {
                 }
                 let good = c.best_reward >= best_found - self.params.report_tolerance;
                 let suspect = c.suspect.is_some();
+                if converged && good {
+                    self.basins.push(basins::BasinModel {
+                        top: c.best_x.clone(),
+                        reward: c.best_reward,
+                        shape: c.dist.clone(),
+                    });
+                }
                 let new = Self::archive_insert(&mut archive, c.best_x, c.best_reward, radius);
                 // A sub-policy on probation that ends as a new good solution
                 // was in a basin of its own worth reporting: a new mode for the

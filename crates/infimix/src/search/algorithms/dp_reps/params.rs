@@ -32,8 +32,16 @@ pub struct DpRepsParams {
     /// KL bound epsilon of each sub-policy's REPS update. Default 1.0.
     pub epsilon: f64,
     /// Samples each live sub-policy draws per iteration. Default `max(20, 2 d (d + 3))`
-    /// (reps's population: with `8 + 6 d`, sub-policies in 10 to 20 dimensions
-    /// collapsed before reaching their optimum; docs/robot-skills.md).
+    /// (reps's population, enough for a full covariance from one batch: with
+    /// `8 + 6 d` and no shape learning, sub-policies in 10 to 20 dimensions
+    /// collapsed before reaching their optimum; docs/robot-skills.md). A smaller
+    /// population learns the covariance's shape over several batches, at the rate
+    /// `population / max(20, 2 d (d + 3))`, and its scale from each: a
+    /// sub-policy's climb is bounded by the KL bound (about sqrt(epsilon / d) in
+    /// log standard deviation per iteration, whatever the batch), so a smaller
+    /// batch climbs about as many iterations for fewer evaluations (20-D funnels:
+    /// 10 (d + 3) = 230 converges on an optimum in about 14 000 evaluations
+    /// instead of 40 000; docs/algorithm.md).
     pub population: Option<usize>,
     /// At most this many live sub-policies (the best are kept). Default 64.
     pub max_sub_policies: usize,
@@ -172,6 +180,24 @@ pub struct ExplorationParams {
     /// seed 3: without it two found optima gave 50 copies of one proposal and
     /// the run found 2 of 5 optima; with it, 5).
     pub difference_jitter: f64,
+    /// From this dimension on, once a sub-policy has converged on a good
+    /// solution, exploration batches are weighted, and their anchors and
+    /// probation chosen, by novelty instead of reward: how much better a sample
+    /// is than the quadratic models of the found basins explain (the shape of
+    /// each converged sub-policy's covariance, the scale fitted to the batch;
+    /// docs/algorithm.md). For landscapes of roughly quadratic basins in 6 or
+    /// more dimensions, where the best samples of a uniform batch all lie in
+    /// the flattest, widest basins: on 20-D funnels the 500 best of 20 000
+    /// uniform samples held 0 or 1 of a funnel whose basin is 0.4% or 3.5% of
+    /// the box. Default: never (`None`). With 6 and `population = 10 (d + 3)`,
+    /// 10 seeds of `funnels:D:4`, all four found: 10-D 9 -> 10, 20-D 6 -> 10 of
+    /// 10; but `via-obstacle:2` (20 parameters, whose slaloms are local optima)
+    /// all four classes in 16 of 20 seeds instead of 20, and in 2 and 3
+    /// dimensions a quadratic extrapolated from a non-quadratic basin ranks the
+    /// samples worse than their rewards do (Himmelblau all four zeros in 46 of
+    /// 50 seeds instead of 50, CEC 2013 problem 9 peak ratio 0.68 instead of
+    /// 0.998 in 5 runs). 0 is every dimension.
+    pub novelty_from_dim: Option<usize>,
 }
 
 /// When `dp-reps` retires a sub-policy that has not converged
@@ -246,6 +272,7 @@ impl Default for ExplorationParams {
             neighbour_fraction: 0.5,
             difference_fraction: 0.5,
             difference_jitter: 0.05,
+            novelty_from_dim: None,
         }
     }
 }
@@ -282,6 +309,13 @@ impl DpRepsParams {
     pub fn population(&self, d: usize) -> usize {
         self.population
             .unwrap_or_else(|| RepsParams::default_population(d))
+    }
+
+    /// The rate at which a sub-policy learns its covariance's shape: its
+    /// population over the batch a full-covariance fit needs, `max(20, 2 d (d +
+    /// 3))`, at most 1 (see `learn_shape` in `subpolicy.rs`).
+    pub fn shape_rate(&self, d: usize) -> f64 {
+        (self.population(d) as f64 / RepsParams::default_population(d) as f64).min(1.0)
     }
 
     /// Size of an exploration batch for dimension `d`.

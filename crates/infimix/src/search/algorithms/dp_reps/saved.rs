@@ -2,6 +2,7 @@
 //! what the run cannot recompute from its hyperparameters and box, with every
 //! index and size checked when it is read back.
 
+use super::basins::BasinModel;
 use super::explore::{Candidate, HillValleyTest};
 use super::subpolicy::{SubPolicy, Suspect};
 use super::{Batch, DpReps, DpRepsParams, Group};
@@ -43,6 +44,19 @@ pub struct DpRepsSaved {
     /// probation).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     rejected: Option<Box<SubPolicySaved>>,
+    /// The found basins' models (absent in files written before them).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    basins: Vec<BasinSaved>,
+}
+
+/// A found basin's model: its top, the top's reward and the converged
+/// sub-policy's Gaussian.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BasinSaved {
+    top: Vec<f64>,
+    reward: f64,
+    shape: GaussianSaved,
 }
 
 /// A live sub-policy.
@@ -66,6 +80,9 @@ struct SuspectSaved {
     reference: Vec<f64>,
     reference_reward: f64,
     start: f64,
+    /// The anchor's novelty (absent in files written before basin models).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    novelty: Option<f64>,
     retest: Option<RetestSaved>,
     cleared: bool,
 }
@@ -86,6 +103,9 @@ struct CandidateSaved {
     sub_policy: SubPolicySaved,
     tests: Vec<TestSaved>,
     passed: usize,
+    /// The anchor's novelty (absent in files written before basin models).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    novelty: Option<f64>,
 }
 
 /// One hill-valley test: the reference's reward and the probe points.
@@ -146,6 +166,7 @@ impl SubPolicySaved {
                 reference: p.reference.clone(),
                 reference_reward: p.reference_reward,
                 start: p.start,
+                novelty: p.novelty,
                 retest: p.retest.as_ref().map(|(floor, probes)| RetestSaved {
                     floor: *floor,
                     probes: probes.clone(),
@@ -181,6 +202,7 @@ impl SubPolicySaved {
                     reference: p.reference,
                     reference_reward: p.reference_reward,
                     start: p.start,
+                    novelty: p.novelty,
                     retest,
                     cleared: p.cleared,
                 })
@@ -224,6 +246,7 @@ impl From<&DpReps> for DpRepsSaved {
                         })
                         .collect(),
                     passed: c.passed,
+                    novelty: c.novelty,
                 })
                 .collect(),
             pending: None,
@@ -234,6 +257,15 @@ impl From<&DpReps> for DpRepsSaved {
             empty_explorations: a.empty_explorations,
             round_spawned: a.round_spawned,
             rejected: a.rejected.as_ref().map(|s| Box::new(SubPolicySaved::of(s))),
+            basins: a
+                .basins
+                .iter()
+                .map(|b| BasinSaved {
+                    top: b.top.clone(),
+                    reward: b.reward,
+                    shape: b.shape.saved(),
+                })
+                .collect(),
         }
     }
 }
@@ -285,6 +317,7 @@ impl DpRepsSaved {
                     })
                     .collect(),
                 passed: c.passed,
+                novelty: c.novelty,
             });
         }
         a.candidates = candidates;
@@ -344,6 +377,34 @@ impl DpRepsSaved {
             Some(s) => Some(Box::new(s.restore(&a)?)),
             None => None,
         };
+        check_points(
+            "dp-reps: the basins' tops",
+            &self
+                .basins
+                .iter()
+                .map(|b| b.top.clone())
+                .collect::<Vec<_>>(),
+            d,
+        )?;
+        crate::error::check_finite(
+            "dp-reps: the basins' rewards",
+            &self.basins.iter().map(|b| b.reward).collect::<Vec<_>>(),
+        )?;
+        a.basins = self
+            .basins
+            .into_iter()
+            .map(|b| {
+                Ok(BasinModel {
+                    top: b.top,
+                    reward: b.reward,
+                    shape: GaussianSearch::restore(
+                        b.shape,
+                        a.bounds.clone(),
+                        a.params.max_resamples,
+                    )?,
+                })
+            })
+            .collect::<Result<_>>()?;
         if self.asked {
             if a.pending.is_some() {
                 return Err(Error::input(

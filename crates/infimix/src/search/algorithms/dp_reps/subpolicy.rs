@@ -11,6 +11,7 @@ use crate::niw::NiwPrior;
 use crate::search::gaussian::GaussianSearch;
 use crate::search::reps::{solve_reps, weighted_gaussian_fit};
 use crate::search::resample::systematic;
+use nalgebra::DMatrix;
 use rand::rngs::ChaCha8Rng;
 
 /// One live sub-policy.
@@ -47,6 +48,9 @@ pub(super) struct Suspect {
     pub(super) reference_reward: f64,
     /// The distance from the candidate's anchor to the reference.
     pub(super) start: f64,
+    /// The anchor's novelty, when basins were modelled (see
+    /// [`super::basins`]): what ranks the round's rejected candidates.
+    pub(super) novelty: Option<f64>,
     /// The repeated test once scheduled: its reward floor (the lower of the
     /// sub-policy's best reward then and the reference's) and its probes.
     pub(super) retest: Option<(f64, Vec<Vec<f64>>)>,
@@ -232,6 +236,20 @@ impl DpReps {
         }
         let all: Vec<usize> = (0..points.len()).collect();
         let mut next = self.child(points, rewards, &sol.weights, &all, Some(c.dist.mean()))?;
+        let rate = self.params.shape_rate(d);
+        if rate < 1.0 {
+            let cov = learn_shape(&c.dist, next.dist.cov(), rate);
+            // Rounding can leave the blend of two positive definite matrices
+            // numerically singular: the plain fit is kept then.
+            if let Ok(g) = GaussianSearch::new(
+                next.dist.mean().to_vec(),
+                cov,
+                self.bounds.clone(),
+                self.params.max_resamples,
+            ) {
+                next.dist = g;
+            }
+        }
         if c.best_reward >= next.best_reward {
             next.best_x = c.best_x.clone();
             next.best_reward = c.best_reward;
@@ -239,6 +257,35 @@ impl DpReps {
         }
         Ok(vec![next])
     }
+}
+
+/// The covariance of a sub-policy's next Gaussian when its batch is too small
+/// to estimate a full covariance alone: the scale of the weighted fit
+/// `Sigma_fit`, the shape learned at `rate`,
+///
+/// ```text
+/// Sigma' = rate Sigma_fit + (1 - rate) tau Sigma_old,   tau = tr(Sigma_old^{-1} Sigma_fit) / d,
+/// ```
+///
+/// so that the KL-bounded contraction (the trace) is taken whole and the shape
+/// averages over about 1 / rate batches (the rank-mu update of CMA-ES learns
+/// the covariance at a rate of about mu_eff / d^2 for the same reason; Hansen
+/// 2016, "The CMA evolution strategy: a tutorial", section 3.3).
+fn learn_shape(old: &GaussianSearch, fit: &[f64], rate: f64) -> Vec<f64> {
+    let d = old.dim();
+    let l = old.chol().l_matrix();
+    let s = DMatrix::from_row_slice(d, d, fit);
+    // tr(L^{-1} Sigma_fit L^{-T}); L is a Cholesky factor (positive diagonal),
+    // so the solves succeed.
+    let tau = l
+        .solve_lower_triangular(&s)
+        .and_then(|m| l.solve_lower_triangular(&m.transpose()))
+        .map_or(1.0, |w| w.trace() / d as f64);
+    old.cov()
+        .iter()
+        .zip(fit)
+        .map(|(a, b)| rate * b + (1.0 - rate) * tau * a)
+        .collect()
 }
 
 /// (x - mu)^T Sigma^{-1} (x - mu) under a sub-policy's Gaussian; `scratch` has
@@ -249,4 +296,34 @@ pub(super) fn mahalanobis2(g: &GaussianSearch, x: &[f64], scratch: &mut [f64]) -
         *r = a - b;
     }
     g.chol().inv_quad_form_in_place(scratch)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::problems::Bounds;
+
+    /// The learned shape keeps the fit's scale, tr(Sigma_old^{-1} Sigma'), and
+    /// moves the shape a `rate` of the way: rate 1 is the fit itself.
+    #[test]
+    fn shape_learning_keeps_the_scale_and_moves_the_shape_at_its_rate() {
+        let d = 3;
+        let bounds = Bounds::cube(d, -10.0, 10.0).unwrap();
+        let old_cov = vec![4.0, 1.0, 0.0, 1.0, 2.0, 0.5, 0.0, 0.5, 1.0];
+        let old = GaussianSearch::new(vec![0.0; d], old_cov.clone(), bounds, 0).unwrap();
+        let fit = vec![0.5, 0.0, 0.1, 0.0, 0.2, 0.0, 0.1, 0.0, 0.9];
+        let inv = DMatrix::from_row_slice(d, d, &old_cov)
+            .try_inverse()
+            .unwrap();
+        let scale = |c: &[f64]| (&inv * DMatrix::from_row_slice(d, d, c)).trace();
+        for rate in [0.25, 0.5, 1.0] {
+            let new = learn_shape(&old, &fit, rate);
+            assert!((scale(&new) - scale(&fit)).abs() < 1e-12, "rate {rate}");
+            let tau = scale(&fit) / d as f64;
+            for ((n, f), o) in new.iter().zip(&fit).zip(&old_cov) {
+                assert!((n - (rate * f + (1.0 - rate) * tau * o)).abs() < 1e-12);
+            }
+        }
+        assert_eq!(learn_shape(&old, &fit, 1.0), fit);
+    }
 }
