@@ -368,6 +368,30 @@ fn difference_proposals_complete_a_lattice_of_optima() {
     );
 }
 
+/// Saves `a` as JSON, reads it back, and checks that five more iterations of
+/// the copy and of the original on `p` ask the same points and end with the
+/// same solutions.
+fn assert_saved_run_continues_the_same(
+    a: &infimix::search::algorithms::dp_reps::DpReps,
+    p: &infimix::problems::funnels::Funnels,
+) {
+    use infimix::search::algorithms::dp_reps::DpRepsSaved;
+    let json = serde_json::to_string(&DpRepsSaved::from(a)).unwrap();
+    let mut b = serde_json::from_str::<DpRepsSaved>(&json)
+        .unwrap()
+        .restore()
+        .unwrap();
+    let mut a2 = a.clone();
+    for _ in 0..5 {
+        let xs = a2.ask().unwrap();
+        assert_eq!(xs, b.ask().unwrap());
+        let r: Vec<f64> = xs.iter().map(|x| p.evaluate(x)).collect();
+        a2.tell(&r).unwrap();
+        b.tell(&r).unwrap();
+    }
+    assert_eq!(a2.solutions(), b.solutions());
+}
+
 /// In 10 dimensions the hill-valley test of a uniform sample against a found
 /// optimum is weak (the reward rises along the whole segment, whichever basin
 /// the sample is in): without probation this run found 3 of its 4 funnels and
@@ -378,7 +402,6 @@ fn difference_proposals_complete_a_lattice_of_optima() {
 #[test]
 fn probation_finds_every_funnel_in_ten_dimensions() {
     use infimix::problems::funnels::Funnels;
-    use infimix::search::algorithms::dp_reps::DpRepsSaved;
     let p = Funnels::new(10, 4, 2).unwrap();
     let mut a = DpRepsParams::default()
         .build(p.bounds().clone(), 2)
@@ -392,20 +415,7 @@ fn probation_finds_every_funnel_in_ten_dimensions() {
         probations += extra(&diag, "probation");
         if probations > 0.0 && !checked_save {
             checked_save = true;
-            let json = serde_json::to_string(&DpRepsSaved::from(&a)).unwrap();
-            let mut b = serde_json::from_str::<DpRepsSaved>(&json)
-                .unwrap()
-                .restore()
-                .unwrap();
-            let mut a2 = a.clone();
-            for _ in 0..5 {
-                let xs = a2.ask().unwrap();
-                assert_eq!(xs, b.ask().unwrap());
-                let r: Vec<f64> = xs.iter().map(|x| p.evaluate(x)).collect();
-                a2.tell(&r).unwrap();
-                b.tell(&r).unwrap();
-            }
-            assert_eq!(a2.solutions(), b.solutions());
+            assert_saved_run_continues_the_same(&a, &p);
         }
     }
     assert!(probations > 0.0);
@@ -443,19 +453,7 @@ fn novelty_finds_the_funnel_that_rewards_hide() {
         let saved = serde_json::to_value(DpRepsSaved::from(&a)).unwrap();
         if !checked_save && saved.get("basins").is_some() {
             checked_save = true;
-            let mut b = serde_json::from_value::<DpRepsSaved>(saved)
-                .unwrap()
-                .restore()
-                .unwrap();
-            let mut a2 = a.clone();
-            for _ in 0..5 {
-                let xs = a2.ask().unwrap();
-                assert_eq!(xs, b.ask().unwrap());
-                let r: Vec<f64> = xs.iter().map(|x| p.evaluate(x)).collect();
-                a2.tell(&r).unwrap();
-                b.tell(&r).unwrap();
-            }
-            assert_eq!(a2.solutions(), b.solutions());
+            assert_saved_run_continues_the_same(&a, &p);
         }
     }
     assert!(checked_save);
