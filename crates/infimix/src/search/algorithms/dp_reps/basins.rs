@@ -53,15 +53,19 @@ pub(super) struct BasinModel {
 }
 
 impl BasinModel {
-    /// m_y(x)^2 under the determinant-1 shape, with `scratch` of length d.
-    fn shape_distance2(&self, x: &[f64], scratch: &mut [f64]) -> f64 {
-        let chol = self.shape.chol();
-        let d = x.len();
+    /// m_y(x)^2 = |Sigma_y|^{1/d} (x - y)^T Sigma_y^{-1} (x - y) under the
+    /// determinant-1 shape, given `det_scale` = |Sigma_y|^{1/d} (computed once
+    /// per model by [`Self::det_scale`]) and `scratch` of length d.
+    fn shape_distance2(&self, x: &[f64], det_scale: f64, scratch: &mut [f64]) -> f64 {
         for ((s, a), b) in scratch.iter_mut().zip(x).zip(&self.top) {
             *s = a - b;
         }
-        // |Sigma|^{1/d} = exp(ln |Sigma| / d).
-        chol.inv_quad_form_in_place(scratch) * (chol.log_det() / d as f64).exp()
+        self.shape.chol().inv_quad_form_in_place(scratch) * det_scale
+    }
+
+    /// |Sigma_y|^{1/d} = exp(ln |Sigma_y| / d).
+    fn det_scale(&self) -> f64 {
+        (self.shape.chol().log_det() / self.top.len() as f64).exp()
     }
 }
 
@@ -81,8 +85,9 @@ pub(super) fn novelty(
     // m2[b * n + i] = m_b(x_i)^2.
     let mut m2 = vec![0.0; models.len() * n];
     for (b, model) in models.iter().enumerate() {
+        let det_scale = model.det_scale();
         for (i, x) in points.iter().enumerate() {
-            m2[b * n + i] = model.shape_distance2(x, &mut scratch);
+            m2[b * n + i] = model.shape_distance2(x, det_scale, &mut scratch);
         }
     }
     let mut ratios: Vec<Vec<f64>> = vec![Vec::new(); models.len()];

@@ -142,12 +142,7 @@ impl DpReps {
         // Once basins are modelled, in `exploration.novelty_from_dim`
         // dimensions or more, the samples they do not explain carry the
         // weight, the anchors and the probation (module docs of `basins`).
-        let novel = if self
-            .params
-            .exploration
-            .novelty_from_dim
-            .is_some_and(|m| self.bounds.dim() >= m)
-        {
+        let novel = if self.params.novelty_applies(self.bounds.dim()) {
             novelty(&self.basins, points, rewards)
         } else {
             None

@@ -351,7 +351,10 @@ impl DpReps {
                 }
                 let good = c.best_reward >= best_found - self.params.report_tolerance;
                 let suspect = c.suspect.is_some();
-                if converged && good {
+                // Basins are modelled only where the novelty uses them: the
+                // models (a d x d Gaussian each) would otherwise grow the state
+                // of every run for nothing.
+                if converged && good && self.params.novelty_applies(self.bounds.dim()) {
                     self.basins.push(basins::BasinModel {
                         top: c.best_x.clone(),
                         reward: c.best_reward,

@@ -311,6 +311,12 @@ impl DpRepsParams {
             .unwrap_or_else(|| RepsParams::default_population(d))
     }
 
+    /// Whether exploration in dimension `d` is ranked by novelty
+    /// (`exploration.novelty_from_dim`), and so whether found basins are modelled.
+    pub fn novelty_applies(&self, d: usize) -> bool {
+        self.exploration.novelty_from_dim.is_some_and(|m| d >= m)
+    }
+
     /// The rate at which a sub-policy learns its covariance's shape: its
     /// population over the batch a full-covariance fit needs, `max(20, 2 d (d +
     /// 3))`, at most 1 (see `learn_shape` in `subpolicy.rs`).
