@@ -1,9 +1,13 @@
 """A Dirichlet-process mixture of Gaussians as a scikit-learn estimator."""
 
+from __future__ import annotations
+
 import numbers
 import warnings
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 from scipy.special import logsumexp
 from sklearn.base import BaseEstimator, DensityMixin
 from sklearn.exceptions import ConvergenceWarning
@@ -11,6 +15,9 @@ from sklearn.utils import check_random_state
 from sklearn.utils.validation import _check_sample_weight, check_is_fitted, validate_data
 
 from . import _core
+
+if TYPE_CHECKING:
+    from typing_extensions import Self
 
 #: The default ``max_iter`` of each method: Gibbs sweeps, VI iterations.
 DEFAULT_MAX_ITER = {"gibbs": 100, "vi": 200}
@@ -130,26 +137,38 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
         The number of features seen during fit.
     """
 
+    weights_: NDArray[np.float64]
+    means_: NDArray[np.float64]
+    covariances_: NDArray[np.float64]
+    n_components_: int
+    labels_: NDArray[np.intp]
+    converged_: bool | None
+    n_iter_: int
+    lower_bound_: float | None
+    log_joint_: float | None
+    alpha_: float
+    n_features_in_: int
+
     def __init__(
         self,
-        method="gibbs",
+        method: str = "gibbs",
         *,
-        n_components=None,
-        max_iter=None,
-        tol=1e-6,
-        weight_concentration_prior=None,
-        alpha_prior=(1.0, 1.0),
-        mean_prior=None,
-        mean_precision_prior=None,
-        degrees_of_freedom_prior=None,
-        covariance_prior=None,
-        random_state=None,
-        sampler="collapsed",
-        split_merge=True,
-        estimate="max_joint",
-        prune_fraction=1e-3,
-        merge_trials=10,
-    ):
+        n_components: int | None = None,
+        max_iter: int | None = None,
+        tol: float = 1e-6,
+        weight_concentration_prior: float | None = None,
+        alpha_prior: tuple[float, float] = (1.0, 1.0),
+        mean_prior: ArrayLike | None = None,
+        mean_precision_prior: float | None = None,
+        degrees_of_freedom_prior: float | None = None,
+        covariance_prior: ArrayLike | None = None,
+        random_state: int | np.random.RandomState | None = None,
+        sampler: str = "collapsed",
+        split_merge: bool = True,
+        estimate: str = "max_joint",
+        prune_fraction: float = 1e-3,
+        merge_trials: int = 10,
+    ) -> None:
         self.method = method
         self.n_components = n_components
         self.max_iter = max_iter
@@ -169,7 +188,7 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
 
     # -- fitting ------------------------------------------------------------
 
-    def fit(self, X, y=None, sample_weight=None):
+    def fit(self, X: ArrayLike, y: object = None, sample_weight: ArrayLike | None = None) -> Self:
         """Fit the mixture to the rows of X.
 
         Parameters
@@ -186,7 +205,9 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
         self._fit(X, sample_weight)
         return self
 
-    def fit_predict(self, X, y=None, sample_weight=None):
+    def fit_predict(
+        self, X: ArrayLike, y: object = None, sample_weight: ArrayLike | None = None
+    ) -> NDArray[np.intp]:
         """Fit the mixture and return the component of each row (``labels_``):
         Gibbs, the same as :meth:`predict` on the same rows; VI, the largest
         responsibility, which agrees with :meth:`predict` except, rarely, at
@@ -194,14 +215,16 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
         self._fit(X, sample_weight)
         return self.labels_
 
-    def _fit(self, X, sample_weight):
-        X = validate_data(self, X, dtype=np.float64, order="C", ensure_min_samples=1)
-        n, d = X.shape
+    def _fit(self, X: ArrayLike, sample_weight: ArrayLike | None) -> None:
+        data: NDArray[np.float64] = validate_data(
+            self, X, dtype=np.float64, order="C", ensure_min_samples=1
+        )
+        n, d = data.shape
         if self.method not in DEFAULT_MAX_ITER:
             raise ValueError(f"method={self.method!r}; choose 'gibbs' or 'vi'")
         if sample_weight is not None:
             sample_weight = np.ascontiguousarray(
-                _check_sample_weight(sample_weight, X, dtype=np.float64, ensure_non_negative=True)
+                _check_sample_weight(sample_weight, data, dtype=np.float64, ensure_non_negative=True)
             )
             message = _core.weight_scale_warning(sample_weight)
             if message is not None:
@@ -222,7 +245,7 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
         max_iter = DEFAULT_MAX_ITER[self.method] if self.max_iter is None else self.max_iter
         alpha = self.weight_concentration_prior
         result = _core.fit_mixture(
-            X,
+            data,
             sample_weight,
             method=self.method,
             seed=self._seed(),
@@ -266,7 +289,7 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
                 ConvergenceWarning,
             )
 
-    def _seed(self):
+    def _seed(self) -> int:
         rs = self.random_state
         if isinstance(rs, numbers.Integral) and not isinstance(rs, bool):
             if rs < 0 or rs >= 2**64:
@@ -274,7 +297,7 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
             return int(rs)
         return int(check_random_state(rs).randint(0, 2**63 - 1, dtype=np.int64))
 
-    def _mean_prior(self, d):
+    def _mean_prior(self, d: int) -> list[float] | None:
         if self.mean_prior is None:
             return None
         mu = np.asarray(self.mean_prior, dtype=np.float64).ravel()
@@ -284,7 +307,7 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
             )
         return [float(v) for v in mu]
 
-    def _covariance_prior(self, d):
+    def _covariance_prior(self, d: int) -> NDArray[np.float64] | None:
         if self.covariance_prior is None:
             return None
         c = np.asarray(self.covariance_prior, dtype=np.float64)
@@ -301,29 +324,31 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
 
     # -- using the fitted mixture -------------------------------------------
 
-    def _log_joint(self, X):
+    def _log_joint(self, X: ArrayLike) -> NDArray[np.float64]:
         check_is_fitted(self)
-        X = validate_data(self, X, reset=False, dtype=np.float64, order="C")
-        return _core.mixture_log_joint(self.weights_, self.means_, self.covariances_, X)
+        data: NDArray[np.float64] = validate_data(
+            self, X, reset=False, dtype=np.float64, order="C"
+        )
+        return _core.mixture_log_joint(self.weights_, self.means_, self.covariances_, data)
 
-    def predict(self, X):
+    def predict(self, X: ArrayLike) -> NDArray[np.intp]:
         """The most probable component of each row of X."""
         return np.argmax(self._log_joint(X), axis=1)
 
-    def predict_proba(self, X):
+    def predict_proba(self, X: ArrayLike) -> NDArray[np.float64]:
         """p(k | x) for each row x of X and component k: shape (n_samples, n_components_)."""
         lj = self._log_joint(X)
         return np.exp(lj - logsumexp(lj, axis=1, keepdims=True))
 
-    def score_samples(self, X):
+    def score_samples(self, X: ArrayLike) -> NDArray[np.float64]:
         """ln p(x) of each row x of X under the fitted mixture."""
         return logsumexp(self._log_joint(X), axis=1)
 
-    def score(self, X, y=None):
+    def score(self, X: ArrayLike, y: object = None) -> float:
         """The mean of ln p(x) over the rows of X."""
         return float(np.mean(self.score_samples(X)))
 
-    def sample(self, n_samples=1):
+    def sample(self, n_samples: int = 1) -> tuple[NDArray[np.float64], NDArray[np.intp]]:
         """Draw n_samples points from the fitted mixture (seeded by random_state).
 
         Returns
@@ -339,13 +364,13 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
         return x, k.astype(np.intp)
 
 
-def _count(name, value, minimum=1):
+def _count(name: str, value: object, minimum: int = 1) -> int:
     if not isinstance(value, numbers.Integral) or isinstance(value, bool) or value < minimum:
         raise ValueError(f"{name}={value!r}; give an integer >= {minimum}")
     return int(value)
 
 
-def _pair(name, value):
+def _pair(name: str, value: Any) -> tuple[float, float]:
     try:
         a, b = (float(v) for v in value)
     except (TypeError, ValueError):
@@ -353,5 +378,5 @@ def _pair(name, value):
     return a, b
 
 
-def _optional_float(value):
+def _optional_float(value: float | None) -> float | None:
     return None if value is None else float(value)

@@ -1,12 +1,45 @@
 """An ask/tell optimizer (pycma's shape) over infimix's policy-search algorithms."""
 
+from __future__ import annotations
+
 import json
 import numbers
 import secrets
+from typing import Any, Callable, Iterable, Protocol, SupportsFloat, Union, overload
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from . import _core
+
+
+class Executor(Protocol):
+    """What ``Optimizer.optimize(executor=...)`` needs: a ``map(f, rows)``
+    method, as ``concurrent.futures`` executors, ``multiprocessing`` and Ray
+    pools and Dask's ``client.get_executor()`` have."""
+
+    def map(
+        self,
+        fn: Callable[[NDArray[np.float64]], SupportsFloat],
+        iterable: list[NDArray[np.float64]],
+        /,
+    ) -> Iterable[SupportsFloat]: ...
+
+
+class HasBounds(Protocol):
+    """A search box with ``lb`` and ``ub``, as ``scipy.optimize.Bounds`` and
+    :class:`infimix.Problem` have."""
+
+    @property
+    def lb(self) -> ArrayLike: ...
+
+    @property
+    def ub(self) -> ArrayLike: ...
+
+
+#: What ``Optimizer(bounds)`` takes: a dimension, (lower, upper) pairs, or an
+#: object with ``lb`` and ``ub``.
+BoundsLike = Union[int, ArrayLike, HasBounds]
 
 #: The search box of ``Optimizer(d)``: [-5, 5] in every coordinate (the BBOB
 #: and CEC convention).
@@ -41,7 +74,26 @@ class OptimizeResult:
 
     __slots__ = ("x", "values", "weights", "xbest", "fbest", "evaluations", "iterations", "stop")
 
-    def __init__(self, x, values, weights, xbest, fbest, evaluations, iterations, stop):
+    x: NDArray[np.float64]
+    values: NDArray[np.float64]
+    weights: NDArray[np.float64]
+    xbest: NDArray[np.float64] | None
+    fbest: float | None
+    evaluations: int
+    iterations: int
+    stop: dict[str, str]
+
+    def __init__(
+        self,
+        x: NDArray[np.float64],
+        values: NDArray[np.float64],
+        weights: NDArray[np.float64],
+        xbest: NDArray[np.float64] | None,
+        fbest: float | None,
+        evaluations: int,
+        iterations: int,
+        stop: dict[str, str],
+    ) -> None:
         self.x = x
         self.values = values
         self.weights = weights
@@ -51,7 +103,7 @@ class OptimizeResult:
         self.iterations = iterations
         self.stop = stop
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         return (
             f"OptimizeResult({len(self.x)} solutions, fbest={self.fbest}, "
             f"evaluations={self.evaluations}, stop={self.stop})"
@@ -98,17 +150,17 @@ class Optimizer:
 
     def __init__(
         self,
-        bounds,
-        algo="dp-reps",
-        budget=None,
-        seed=None,
-        maximize=False,
+        bounds: BoundsLike,
+        algo: str = "dp-reps",
+        budget: int | None = None,
+        seed: int | None = None,
+        maximize: bool = False,
         *,
-        max_iterations=None,
-        target=None,
-        full_budget=False,
-        **hyperparameters,
-    ):
+        max_iterations: int | None = None,
+        target: float | None = None,
+        full_budget: bool = False,
+        **hyperparameters: Any,
+    ) -> None:
         if "name" in hyperparameters:
             raise ValueError("give the algorithm as algo=..., not as a hyperparameter 'name'")
         lower, upper = _box(bounds)
@@ -116,7 +168,7 @@ class Optimizer:
         if seed is None:
             seed = secrets.randbits(63)
         self.maximize = bool(maximize)
-        config = {
+        config: dict[str, Any] = {
             "seed": _integer("seed", seed, minimum=0),
             "bounds": {"lower": lower, "upper": upper},
             "full_budget": bool(full_budget),
@@ -134,32 +186,36 @@ class Optimizer:
             raise ValueError(f"hyperparameters: {e}; give numbers, strings, booleans or lists") from None
         self._run = _core.AskTellRun(str(algo), text)
 
-    def _reward(self, value):
+    @overload
+    def _reward(self, value: float) -> float: ...
+    @overload
+    def _reward(self, value: NDArray[np.float64]) -> NDArray[np.float64]: ...
+    def _reward(self, value: float | NDArray[np.float64]) -> float | NDArray[np.float64]:
         """The library maximises: the reward of an objective value."""
         return value if self.maximize else -value
 
     @property
-    def seed(self):
+    def seed(self) -> int:
         """The seed of the run."""
         return self._run.seed()
 
     @property
-    def algo(self):
+    def algo(self) -> str:
         """The algorithm's name."""
         return self._run.algorithm()
 
     @property
-    def config(self):
+    def config(self) -> dict[str, Any]:
         """The effective run configuration (the keys of an ``infimix`` run file;
         ``target`` in rewards, which are maximised)."""
         return json.loads(self._run.config_json())
 
-    def ask(self):
+    def ask(self) -> NDArray[np.float64]:
         """The next batch of points to evaluate, an (n, d) array; (0, d) once the
         run has finished. Asking again before :meth:`tell` returns the same batch."""
         return self._run.ask()
 
-    def tell(self, X, values):
+    def tell(self, X: ArrayLike, values: ArrayLike) -> None:
         """The objective values of the batch of the last :meth:`ask`.
 
         ``X`` must be that batch, rows in the asked order; ``values`` one finite
@@ -179,7 +235,7 @@ class Optimizer:
             values = values.reshape(-1)
         self._run.tell(np.ascontiguousarray(self._reward(values)))
 
-    def stop(self):
+    def stop(self) -> dict[str, str]:
         """Why the run stopped, {name: description}; {} while it goes on.
 
         Names: ``budget``, ``max_iterations``, ``target_reached``,
@@ -188,7 +244,7 @@ class Optimizer:
         return dict(self._run.stop_reasons())
 
     @property
-    def result(self):
+    def result(self) -> OptimizeResult:
         """The solutions so far, an :class:`OptimizeResult`."""
         x, rewards, weights = self._run.solutions()
         best = self._run.best()
@@ -204,7 +260,12 @@ class Optimizer:
             stop=self.stop(),
         )
 
-    def optimize(self, f, executor=None, callback=None):
+    def optimize(
+        self,
+        f: Callable[[NDArray[np.float64]], SupportsFloat],
+        executor: Executor | None = None,
+        callback: Callable[[Optimizer], object] | None = None,
+    ) -> OptimizeResult:
         """Run to the end: ask, evaluate ``f`` on every point, tell, repeat.
 
         Parameters
@@ -223,7 +284,7 @@ class Optimizer:
         -------
         OptimizeResult
         """
-        def evaluate(X):
+        def evaluate(X: NDArray[np.float64]) -> list[float]:
             rows = list(X)
             values = list(map(f, rows) if executor is None else executor.map(f, rows))
             return self._reward(np.asarray([float(v) for v in values], dtype=np.float64)).tolist()
@@ -234,21 +295,21 @@ class Optimizer:
                 callback(self)
         return self.result
 
-    def __getstate__(self):
+    def __getstate__(self) -> dict[str, Any]:
         return {"run": self._run.to_bytes(), "maximize": self.maximize}
 
-    def __setstate__(self, state):
+    def __setstate__(self, state: dict[str, Any]) -> None:
         self._run = _core.AskTellRun.from_bytes(state["run"])
         self.maximize = state["maximize"]
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         return (
             f"Optimizer(algo={self.algo!r}, seed={self.seed}, maximize={self.maximize}, "
             f"evaluations={self._run.evaluations()}, stop={self.stop()})"
         )
 
 
-def _box(bounds):
+def _box(bounds: BoundsLike) -> tuple[list[float], list[float]]:
     """(lower, upper) lists from a dimension, (d, 2) pairs or scipy Bounds."""
     if isinstance(bounds, numbers.Integral) and not isinstance(bounds, bool):
         d = _integer("the dimension", bounds, minimum=1)
@@ -267,13 +328,13 @@ def _box(bounds):
     return [float(v) for v in b[:, 0]], [float(v) for v in b[:, 1]]
 
 
-def _integer(name, value, minimum):
+def _integer(name: str, value: object, minimum: int) -> int:
     if not isinstance(value, numbers.Integral) or isinstance(value, bool) or value < minimum:
         raise ValueError(f"{name}={value!r}; give an integer >= {minimum}")
     return int(value)
 
 
-def _plain(value):
+def _plain(value: object) -> Any:
     """JSON for numpy scalars and arrays in hyperparameters."""
     if isinstance(value, np.generic):
         return value.item()

@@ -1,8 +1,12 @@
 """The built-in problems of ``infimix solve --problem NAME``, from Python."""
 
+from __future__ import annotations
+
 import os
+from typing import Sequence, overload
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from . import _core
 
@@ -29,37 +33,45 @@ class Problem:
     it.
     """
 
-    def __init__(self, name, cec_data=None):
+    def __init__(self, name: str, cec_data: str | os.PathLike[str] | None = None) -> None:
         self._cec_data = None if cec_data is None else os.fspath(cec_data)
         self._p = _core.BuiltinProblem(str(name), self._cec_data)
 
-    def __reduce__(self):
+    def __reduce__(self) -> tuple[type[Problem], tuple[str, str | None]]:
         return (Problem, (self.name, self._cec_data))
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         return f"Problem({self.name!r})"
 
     @property
-    def name(self):
+    def name(self) -> str:
         """The problem's name."""
         return self._p.name
 
     @property
-    def dim(self):
+    def dim(self) -> int:
         """The number of parameters."""
         return self._p.dim
 
     @property
-    def lb(self):
+    def lb(self) -> NDArray[np.float64]:
         """The lower bounds of the search box."""
         return self._p.bounds[0]
 
     @property
-    def ub(self):
+    def ub(self) -> NDArray[np.float64]:
         """The upper bounds of the search box."""
         return self._p.bounds[1]
 
-    def __call__(self, x):
+    @overload
+    def __call__(self, x: Sequence[float]) -> float: ...
+    @overload
+    def __call__(self, x: Sequence[Sequence[float]]) -> NDArray[np.float64]: ...
+    @overload
+    def __call__(self, x: ArrayLike) -> float | NDArray[np.float64]: ...
+    def __call__(self, x: ArrayLike) -> float | NDArray[np.float64]:
+        """The reward of one point (shape (d,)): a float; of rows (shape
+        (n, d)): an array of n rewards."""
         a = np.ascontiguousarray(x, dtype=np.float64)
         if a.ndim == 1:
             return float(self._p.evaluate(a.reshape(1, -1))[0])
@@ -70,17 +82,17 @@ class Problem:
             f"or rows (shape (n, {self.dim}))"
         )
 
-    def known_optima(self):
+    def known_optima(self) -> NDArray[np.float64] | None:
         """The known global optima (or the best point of each solution class)
         as an (m, d) array, or None."""
         return self._p.known_optima()
 
     @property
-    def best_value(self):
+    def best_value(self) -> float | None:
         """The best reachable reward, or None when it is not known."""
         return self._p.best_value()
 
-    def solution_class(self, x):
+    def solution_class(self, x: ArrayLike) -> str | None:
         """The name of the solution class of ``x`` (``"elbow up"``,
         ``"left-right"``, ...), or None for problems without classes."""
         a = np.ascontiguousarray(x, dtype=np.float64)
