@@ -45,11 +45,12 @@ def test_recovers_well_separated_clusters(method):
     np.testing.assert_allclose(proba.sum(axis=1), 1.0)
     assert m.score(X) == pytest.approx(np.mean(m.score_samples(X)))
     if method == "vi":
-        assert m.converged_ is True and np.isfinite(m.lower_bound_)
+        assert m.converged_ is True
+        assert m.lower_bound_ is not None and np.isfinite(m.lower_bound_)
         assert m.log_joint_ is None
     else:
         assert m.converged_ is None and m.lower_bound_ is None
-        assert np.isfinite(m.log_joint_)
+        assert m.log_joint_ is not None and np.isfinite(m.log_joint_)
         assert m.n_iter_ == 100
 
 
@@ -184,12 +185,12 @@ def test_fits_release_the_gil():
     # count tells released from held, whatever the machine's speed and load.
     X, _ = blobs(n_per=2000)
     done = threading.Event()
-    fit = threading.Thread(
-        target=lambda: (
-            DirichletProcessGaussianMixture(random_state=0, max_iter=500).fit(X),
-            done.set(),
-        )
-    )
+
+    def fit_then_signal():
+        DirichletProcessGaussianMixture(random_state=0, max_iter=500).fit(X)
+        done.set()
+
+    fit = threading.Thread(target=fit_then_signal)
     t0 = time.perf_counter()
     fit.start()
     count = spin(done.is_set)

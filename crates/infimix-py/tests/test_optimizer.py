@@ -38,7 +38,7 @@ def test_finds_all_four_himmelblau_minima():
     assert np.all(result.values < 1e-4)
     assert result.weights.sum() == pytest.approx(1.0)
     assert result.fbest == pytest.approx(himmelblau(result.xbest))
-    assert result.fbest < 1e-6
+    assert result.fbest is not None and result.fbest < 1e-6
     assert opt.stop() and result.stop == opt.stop()
     assert result.evaluations <= 50_000
 

@@ -14,7 +14,7 @@ def test_himmelblau_is_maximised_and_has_four_optima():
     np.testing.assert_array_equal(p.lb, [-6.0, -6.0])
     np.testing.assert_array_equal(p.ub, [6.0, 6.0])
     optima = p.known_optima()
-    assert optima.shape == (4, 2)
+    assert optima is not None and optima.shape == (4, 2)
     assert np.all(np.abs(p(optima)) < 1e-10)
     # Reward = minus Himmelblau's function.
     assert p([0.0, 0.0]) == pytest.approx(-(11.0**2 + 7.0**2))
@@ -24,17 +24,21 @@ def test_himmelblau_is_maximised_and_has_four_optima():
 def test_robot_tasks_have_named_classes():
     via2 = Problem("via-obstacle:2")
     assert via2.dim == 20
-    names = sorted(via2.solution_class(x) for x in via2.known_optima())
+    optima = via2.known_optima()
+    assert optima is not None
+    names = sorted(str(via2.solution_class(x)) for x in optima)
     assert names == ["left-left", "left-right", "right-left", "right-right"]
-    assert max(via2(via2.known_optima())) == pytest.approx(via2.best_value)
+    assert np.max(via2(optima)) == pytest.approx(via2.best_value)
 
 
 def test_dp_reps_finds_both_elbows_of_the_arm():
     p = Problem("arm-reach")
     opt = Optimizer(p, seed=0, maximize=True)
     result = opt.optimize(p)
-    assert sorted(p.solution_class(x) for x in result.x) == ["elbow down", "elbow up"]
-    for q in p.known_optima():
+    assert sorted(str(p.solution_class(x)) for x in result.x) == ["elbow down", "elbow up"]
+    optima = p.known_optima()
+    assert optima is not None
+    for q in optima:
         assert np.min(np.linalg.norm(result.x - q, axis=1)) < 1e-3
 
 
