@@ -6,7 +6,7 @@
 //! ```json
 //! {
 //!  "format": "infimix-state",
-//!  "version": 2,
+//!  "version": 3,
 //!  "infimix_version": "0.1.0",
 //!  "config": { "seed": 0, "algorithm": { "name": "dp-reps", ... }, ... },
 //!  "bounds": { "lower": [...], "upper": [...] },
@@ -34,10 +34,13 @@
 //! `format` and `version` are read first, so that a foreign file or one of
 //! another version gets a message that says so. Version 1 (infimix 0.1.0's
 //! first releases: the in-memory layout, flat hyperparameters, the seed inside
-//! them) is converted to version 2 when it is read ([`v1`]) and continues to
-//! the same result; files are always written as the current version.
+//! them) is converted to version 2 when it is read ([`v1`]), and version 2
+//! (whose `dp-reps` defaults in 6 dimensions and more were others) to version
+//! 3 ([`v2`]); both continue to the same result. Files are always written as
+//! the current version.
 
 pub mod v1;
+pub mod v2;
 
 use crate::error::{Error, Result};
 use crate::problems::Bounds;
@@ -60,7 +63,7 @@ use serde_json::Value;
 pub const FORMAT: &str = "infimix-state";
 
 /// The version of the state files this infimix writes.
-pub const VERSION: u32 = 2;
+pub const VERSION: u32 = 3;
 
 /// A saved run: its configuration, its search box and the session.
 ///
@@ -168,12 +171,15 @@ impl StateFile {
             ))
         };
         match top.get("version").and_then(Value::as_u64) {
-            Some(2) => {}
-            Some(1) => v1::upgrade(&mut tree).map_err(|e| damaged(&e))?,
+            Some(3) => {}
+            Some(2) => v2::upgrade(&mut tree).map_err(|e| damaged(&e))?,
+            Some(1) => v1::upgrade(&mut tree)
+                .and_then(|()| v2::upgrade(&mut tree))
+                .map_err(|e| damaged(&e))?,
             Some(v) => {
                 return Err(Error::input(format!(
                     "{origin} has state format version {v}, but this infimix ({}) reads versions \
-                     1 and {VERSION}; continue the run with the infimix that wrote it",
+                     1 to {VERSION}; continue the run with the infimix that wrote it",
                     env!("CARGO_PKG_VERSION")
                 )));
             }
@@ -215,8 +221,9 @@ pub struct SessionSaved {
 /// The saved form of an [`Algorithm`], tagged by its name.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 enum AlgorithmSaved {
+    // Boxed: dp-reps's saved form is several times the others' size.
     #[serde(rename = "dp-reps")]
-    DpReps(DpRepsSaved),
+    DpReps(Box<DpRepsSaved>),
     #[serde(rename = "dp-reps-thesis")]
     DpRepsThesis(DpRepsThesisSaved),
     #[serde(rename = "reps")]
@@ -281,7 +288,7 @@ impl From<DiagnosticsSaved> for IterationDiagnostics {
 impl From<&Algorithm> for AlgorithmSaved {
     fn from(a: &Algorithm) -> Self {
         match a {
-            Algorithm::DpReps(a) => AlgorithmSaved::DpReps(a.into()),
+            Algorithm::DpReps(a) => AlgorithmSaved::DpReps(Box::new(a.into())),
             Algorithm::DpRepsThesis(a) => AlgorithmSaved::DpRepsThesis(a.into()),
             Algorithm::Reps(a) => AlgorithmSaved::Reps(a.into()),
             Algorithm::HiReps(a) => AlgorithmSaved::HiReps(a.into()),

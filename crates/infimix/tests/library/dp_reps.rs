@@ -429,22 +429,20 @@ fn probation_finds_every_funnel_in_ten_dimensions() {
     assert_eq!(found.len(), 4, "{:?}", a.solutions());
 }
 
-/// The opt-in for quadratic basins in 6 dimensions and more: with
-/// `exploration.novelty_from_dim = 6` and a population of 10 (d + 3) (the
-/// shape learned over batches), seed 7 of 10-D funnels finds all four, where
-/// the defaults find 3 of them in the whole budget. A save and load once a
-/// basin is modelled continues to the same run (the models are in the state).
+/// The defaults in 6 dimensions and more (novelty-ranked exploration in
+/// every other empty round, a population of 10 (d + 3) that learns its shape
+/// over batches): seed 7 of 10-D funnels finds all four, where the rewards
+/// alone (`novelty_from_dim = None`, population 2 d (d + 3)) find 3 of them in
+/// the whole budget. A save and load once a basin is modelled continues to
+/// the same run (the models are in the state).
 #[test]
 fn novelty_finds_the_funnel_that_rewards_hide() {
     use infimix::problems::funnels::Funnels;
     use infimix::search::algorithms::dp_reps::DpRepsSaved;
     let p = Funnels::new(10, 4, 7).unwrap();
-    let mut params = DpRepsParams {
-        population: Some(130),
-        ..DpRepsParams::default()
-    };
-    params.exploration.novelty_from_dim = Some(6);
-    let mut a = params.build(p.bounds().clone(), 7).unwrap();
+    let mut a = DpRepsParams::default()
+        .build(p.bounds().clone(), 7)
+        .unwrap();
     let mut checked_save = false;
     while a.evaluations() < 100_000 && a.stop_reasons().is_empty() {
         let xs = a.ask().unwrap();

@@ -91,7 +91,7 @@ fn version_1_files_continue_as_the_release_that_wrote_them() {
         assert_eq!(&expected.file, name);
         let bytes = std::fs::read(format!("{V1_SEEDS}{name}")).unwrap();
         let in_memory = continued(&bytes, name, &expected, false);
-        // Saved as version 2 and read back after every ask and every tell, as
+        // Saved as the current version and read back after every ask and every tell, as
         // `infimix ask` and `infimix tell` do: the same run.
         let saved = continued(&bytes, name, &expected, true);
         assert!(
@@ -249,10 +249,10 @@ fn every_state_of_every_algorithm_round_trips() {
     }
 }
 
-/// A committed version-1 file read as version 2, and every state of its
-/// continuation (with the v1 rewards), round-trip too.
+/// A committed version-1 file read as the current version, and every state of
+/// its continuation (with the v1 rewards), round-trip too.
 #[test]
-fn version_1_files_read_back_as_version_2() {
+fn version_1_files_read_back_as_the_current_version() {
     for name in [
         "dp-reps.json",
         "dp-reps-1.json",
@@ -266,7 +266,7 @@ fn version_1_files_read_back_as_version_2() {
         let v1 = StateFile::from_text(&bytes, name).unwrap();
         let text = v1.to_text().unwrap();
         let tree: Value = serde_json::from_str(&text).unwrap();
-        assert_eq!(tree["version"], 2, "{name}");
+        assert_eq!(tree["version"], infimix::persist::VERSION, "{name}");
         let v2 = StateFile::from_text(text.as_bytes(), name).unwrap();
         assert!(v2 == v1, "{name}");
         assert!(v2.to_text().unwrap() == text, "{name}");
@@ -285,6 +285,62 @@ fn version_1_files_read_back_as_version_2() {
             s = round_trip(&v2.config, &s, name).session;
         }
     }
+}
+
+/// A 10-D dp-reps file as version 2 wrote it (the population left to its
+/// default, no novelty keys) continues as the same run with version 2's
+/// defaults written out: version 3's defaults in 6 dimensions and more (a
+/// smaller population, novelty-ranked rounds) do not reach it.
+#[test]
+fn version_2_files_keep_the_defaults_they_were_written_with() {
+    use infimix::problems::funnels::Funnels;
+    let p = Funnels::new(10, 4, 1).unwrap();
+    let config = RunConfig::default();
+    let session = config.new_session(p.bounds().clone()).unwrap();
+    let text = StateFile::new(config, p.bounds().clone(), session)
+        .to_text()
+        .unwrap();
+    let tree: Value = serde_json::from_str(&text).unwrap();
+    let with = |edit: &dyn Fn(&mut Value)| {
+        let mut t = tree.clone();
+        edit(&mut t["config"]["algorithm"]);
+        edit(&mut t["session"]["algorithm"]["dp-reps"]["params"]);
+        t
+    };
+    let explicit = with(&|a| {
+        a["population"] = json!(260);
+        a["exploration"]["novelty_from_dim"] = Value::Null;
+        a["exploration"]["novelty_period"] = json!(1);
+    });
+    let mut written_by_v2 = with(&|a| {
+        a["population"] = Value::Null;
+        let e = a["exploration"].as_object_mut().unwrap();
+        e.remove("novelty_from_dim");
+        e.remove("novelty_period");
+    });
+    written_by_v2["version"] = json!(2);
+    let run = |t: &Value| {
+        let mut s = StateFile::from_text(t.to_string().as_bytes(), "v2.json")
+            .unwrap()
+            .session;
+        let mut sizes = Vec::new();
+        for _ in 0..4 {
+            let batch = s.ask().unwrap();
+            sizes.push(batch.len());
+            s.tell(&batch.iter().map(|x| p.evaluate(x)).collect::<Vec<_>>())
+                .unwrap();
+        }
+        (sizes, s)
+    };
+    let (sizes, want) = run(&explicit);
+    let (got_sizes, mut got) = run(&written_by_v2);
+    assert_eq!(got_sizes, sizes);
+    assert!(
+        got.ask().unwrap() == want.clone().ask().unwrap(),
+        "the version-2 file continued differently"
+    );
+    // And today's defaults are not version 2's: the edit above matters.
+    assert_ne!(explicit, tree);
 }
 
 /// Values JSON has no numbers for (a NaN of a diagnostic, an infinite best

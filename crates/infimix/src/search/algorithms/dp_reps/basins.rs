@@ -26,9 +26,10 @@
 //! ```
 //!
 //! about 0 in a found basin and positive where the reward is better than every
-//! found basin explains: in an unfound one. With `exploration.novelty_from_dim`
-//! (off by default), exploration weights, anchors and probation use it in place
-//! of the reward once a basin is modelled. Why: in 10
+//! found basin explains: in an unfound one. In `exploration.novelty_from_dim`
+//! (default 6) dimensions or more, once a basin is modelled, one exploration
+//! round in `exploration.novelty_period` (default 2) uses it in place of the
+//! reward for its weights, anchors and probation. Why: in 10
 //! to 20 dimensions a uniform sample is never near an optimum, and the best
 //! samples of a batch lie in the flattest, widest funnels; on 20-D funnels the
 //! 500 best of 20 000 uniform samples held 0 or 1 of a funnel whose basin is

@@ -141,8 +141,12 @@ impl DpReps {
     ) -> Result<Vec<Candidate>> {
         // Once basins are modelled, in `exploration.novelty_from_dim`
         // dimensions or more, the samples they do not explain carry the
-        // weight, the anchors and the probation (module docs of `basins`).
-        let novel = if self.params.novelty_applies(self.bounds.dim()) {
+        // weight, the anchors and the probation (module docs of `basins`),
+        // in one round of every `exploration.novelty_period`.
+        let novel = if self
+            .params
+            .novelty_ranks(self.bounds.dim(), self.empty_explorations)
+        {
             novelty(&self.basins, points, rewards)
         } else {
             None

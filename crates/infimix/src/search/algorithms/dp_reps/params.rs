@@ -31,17 +31,19 @@ use serde::{Deserialize, Serialize};
 pub struct DpRepsParams {
     /// KL bound epsilon of each sub-policy's REPS update. Default 1.0.
     pub epsilon: f64,
-    /// Samples each live sub-policy draws per iteration. Default `max(20, 2 d (d + 3))`
-    /// (reps's population, enough for a full covariance from one batch: with
-    /// `8 + 6 d` and no shape learning, sub-policies in 10 to 20 dimensions
-    /// collapsed before reaching their optimum; docs/robot-skills.md). A smaller
-    /// population learns the covariance's shape over several batches, at the rate
-    /// `population / max(20, 2 d (d + 3))`, and its scale from each: a
-    /// sub-policy's climb is bounded by the KL bound (about sqrt(epsilon / d) in
-    /// log standard deviation per iteration, whatever the batch), so a smaller
-    /// batch climbs about as many iterations for fewer evaluations (20-D funnels:
-    /// 10 (d + 3) = 230 converges on an optimum in about 14 000 evaluations
-    /// instead of 40 000; docs/algorithm.md).
+    /// Samples each live sub-policy draws per iteration. Default `max(20, (d +
+    /// 3) min(2 d, 10))`: reps's population `2 d (d + 3)`, enough for a full
+    /// covariance from one batch, up to 5 dimensions, and `10 (d + 3)` from 6
+    /// on. A population below `max(20, 2 d (d + 3))` learns the covariance's
+    /// shape over several batches, at the rate `population / max(20, 2 d (d +
+    /// 3))`, and its scale from each: a sub-policy's climb is bounded by the KL
+    /// bound (about sqrt(epsilon / d) in log standard deviation per iteration,
+    /// whatever the batch), so a smaller batch climbs about as many iterations
+    /// for fewer evaluations (20-D funnels: 10 (d + 3) = 230 converges on an
+    /// optimum in about 14 000 evaluations instead of 40 000 with 2 d (d + 3) =
+    /// 920; docs/algorithm.md). With `8 + 6 d` and no shape learning,
+    /// sub-policies in 10 to 20 dimensions collapsed before reaching their
+    /// optimum (docs/robot-skills.md).
     pub population: Option<usize>,
     /// At most this many live sub-policies (the best are kept). Default 64.
     pub max_sub_policies: usize,
@@ -181,23 +183,33 @@ pub struct ExplorationParams {
     /// the run found 2 of 5 optima; with it, 5).
     pub difference_jitter: f64,
     /// From this dimension on, once a sub-policy has converged on a good
-    /// solution, exploration batches are weighted, and their anchors and
-    /// probation chosen, by novelty instead of reward: how much better a sample
-    /// is than the quadratic models of the found basins explain (the shape of
-    /// each converged sub-policy's covariance, the scale fitted to the batch;
-    /// docs/algorithm.md). For landscapes of roughly quadratic basins in 6 or
-    /// more dimensions, where the best samples of a uniform batch all lie in
-    /// the flattest, widest basins: on 20-D funnels the 500 best of 20 000
-    /// uniform samples held 0 or 1 of a funnel whose basin is 0.4% or 3.5% of
-    /// the box. Default: never (`None`). With 6 and `population = 10 (d + 3)`,
-    /// 10 seeds of `funnels:D:4`, all four found: 10-D 9 -> 10, 20-D 6 -> 10 of
-    /// 10; but `via-obstacle:2` (20 parameters, whose slaloms are local optima)
-    /// all four classes in 16 of 20 seeds instead of 20, and in 2 and 3
+    /// solution, exploration rounds may be weighted, and their anchors and
+    /// probation chosen, by novelty instead of reward (`novelty_period` says
+    /// which rounds): how much better a sample is than the quadratic models of
+    /// the found basins explain (the shape of each converged sub-policy's
+    /// covariance, the scale fitted to the batch; docs/algorithm.md). For
+    /// landscapes of roughly quadratic basins in 6 or more dimensions, where
+    /// the best samples of a uniform batch all lie in the flattest, widest
+    /// basins: on 20-D funnels the 500 best of 20 000 uniform samples held 0
+    /// or 1 of a funnel whose basin is 0.4% or 3.5% of the box. In 2 and 3
     /// dimensions a quadratic extrapolated from a non-quadratic basin ranks the
-    /// samples worse than their rewards do (Himmelblau all four zeros in 46 of
-    /// 50 seeds instead of 50, CEC 2013 problem 9 peak ratio 0.68 instead of
-    /// 0.998 in 5 runs). 0 is every dimension.
+    /// samples worse than their rewards do (novelty in every round of every
+    /// dimension: Himmelblau all four zeros in 46 of 50 seeds instead of 50,
+    /// CEC 2013 problem 9 peak ratio 0.68 instead of 0.998 in 5 runs).
+    /// Default 6; `None` is never, 0 every dimension.
     pub novelty_from_dim: Option<usize>,
+    /// Where the novelty applies, it ranks one exploration round in this
+    /// many: the rounds that follow `period - 1`, `2 period - 1`, ... empty
+    /// rounds in a row; the others are ranked by reward. A portfolio of the
+    /// two rankings: the reward finds the basins whose tops a quadratic model
+    /// extrapolates badly (the slaloms of `via-obstacle:2`, local optima that
+    /// the novelty ranks high), the novelty the small steep basins that the
+    /// reward never samples best. Default 2. With the default population, 10
+    /// seeds of `funnels:D:4` all four found, period 2 / 1 / never: 10-D 10 /
+    /// 10 / 9, 20-D 8 / 10 / 6 (never: with population 2 d (d + 3));
+    /// `via-obstacle:2` all four classes in 20 / 16 / 20 of 20 seeds
+    /// (docs/algorithm.md).
+    pub novelty_period: usize,
 }
 
 /// When `dp-reps` retires a sub-policy that has not converged
@@ -272,7 +284,8 @@ impl Default for ExplorationParams {
             neighbour_fraction: 0.5,
             difference_fraction: 0.5,
             difference_jitter: 0.05,
-            novelty_from_dim: None,
+            novelty_from_dim: Some(6),
+            novelty_period: 2,
         }
     }
 }
@@ -308,13 +321,26 @@ impl DpRepsParams {
     /// Samples per live sub-policy for dimension `d`.
     pub fn population(&self, d: usize) -> usize {
         self.population
-            .unwrap_or_else(|| RepsParams::default_population(d))
+            .unwrap_or_else(|| Self::default_population(d))
+    }
+
+    /// The default population for dimension `d`, `max(20, (d + 3) min(2 d,
+    /// 10))` (see `population`).
+    pub fn default_population(d: usize) -> usize {
+        d.saturating_add(3).saturating_mul(2 * d.min(5)).max(20)
     }
 
     /// Whether exploration in dimension `d` is ranked by novelty
     /// (`exploration.novelty_from_dim`), and so whether found basins are modelled.
     pub fn novelty_applies(&self, d: usize) -> bool {
         self.exploration.novelty_from_dim.is_some_and(|m| d >= m)
+    }
+
+    /// Whether the exploration round that follows `empty` empty rounds in a
+    /// row, in dimension `d`, is ranked by novelty (`exploration.novelty_period`).
+    pub fn novelty_ranks(&self, d: usize, empty: usize) -> bool {
+        let period = self.exploration.novelty_period.max(1);
+        self.novelty_applies(d) && empty % period == period - 1
     }
 
     /// The rate at which a sub-policy learns its covariance's shape: its
@@ -376,6 +402,7 @@ impl DpRepsParams {
         at_least(A, "mixture.sweeps", self.mixture.sweeps, 1)?;
         at_least(A, "exploration.sweeps", e.sweeps, 1)?;
         at_least(A, "exploration.hill_valley_probes", e.hill_valley_probes, 1)?;
+        at_least(A, "exploration.novelty_period", e.novelty_period, 1)?;
         at_least(A, "max_sub_policies", self.max_sub_policies, 1)?;
         at_least(
             A,
@@ -400,5 +427,42 @@ impl DpRepsParams {
             )));
         }
         Ok(Checked::new(self.clone(), d))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_default_population_is_reps_s_up_to_5_dimensions_and_10_d_plus_3_after() {
+        for d in 1..=5 {
+            assert_eq!(
+                DpRepsParams::default_population(d),
+                RepsParams::default_population(d)
+            );
+        }
+        assert_eq!(DpRepsParams::default_population(6), 90);
+        assert_eq!(DpRepsParams::default_population(20), 230);
+        assert_eq!(DpRepsParams::default_population(usize::MAX), usize::MAX);
+    }
+
+    #[test]
+    fn the_novelty_ranks_one_round_in_a_period_from_its_dimension() {
+        let mut p = DpRepsParams::default();
+        let ranked = |p: &DpRepsParams, d| -> Vec<bool> {
+            (0..6).map(|empty| p.novelty_ranks(d, empty)).collect()
+        };
+        // Defaults: from 6 dimensions on, after 1, 3, 5 empty rounds.
+        assert_eq!(ranked(&p, 5), [false; 6]);
+        assert_eq!(ranked(&p, 6), [false, true, false, true, false, true]);
+        p.exploration.novelty_period = 3;
+        assert_eq!(ranked(&p, 10), [false, false, true, false, false, true]);
+        p.exploration.novelty_period = 1;
+        assert_eq!(ranked(&p, 10), [true; 6]);
+        p.exploration.novelty_from_dim = None;
+        assert_eq!(ranked(&p, 10), [false; 6]);
+        p.exploration.novelty_period = 0;
+        assert!(p.validate(10).is_err());
     }
 }
