@@ -69,6 +69,12 @@
 // (S_ij += w (x_i - m_i)(x_j - m_j)); iterator chains would hide them.
 #![allow(clippy::needless_range_loop)]
 
+// The crate's README (its page on crates.io) runs as a doc test, so that its
+// example keeps compiling; nothing of this is in the library.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctest;
+
 pub mod dist;
 pub mod dpmm;
 pub mod error;
