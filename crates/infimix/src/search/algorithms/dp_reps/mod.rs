@@ -531,11 +531,25 @@ impl AskTell for DpReps {
     /// [`StopReason::Converged`] once `exploration.stop_after_empty`
     /// exploration batches in a row found no new mode (every basin the
     /// exploration sees, up to its largest batch size by default, is already
-    /// solved).
+    /// solved), of each ranking: once basins are modelled and the rounds
+    /// alternate between novelty and reward (`exploration.novelty_period`),
+    /// `stop_after_empty` times the period. Only the stop changes, not the
+    /// rounds, so a run to the whole budget is the same either way (CEC 2013
+    /// P18-P20, 10 seeds, with `stop_after_empty` rounds in all: peak ratio
+    /// 0.633, 0.463, 0.287 at the stop against 0.667, 0.550, 0.313 with the
+    /// whole budget; docs/cec2013.md).
     fn stop_reasons(&self) -> Vec<StopReason> {
-        if self.params.exploration.stop_after_empty > 0
-            && self.empty_explorations >= self.params.exploration.stop_after_empty
-        {
+        let period = if self.basins.is_empty() {
+            1
+        } else {
+            self.params.exploration.novelty_period.max(1)
+        };
+        let rounds = self
+            .params
+            .exploration
+            .stop_after_empty
+            .saturating_mul(period);
+        if rounds > 0 && self.empty_explorations >= rounds {
             vec![StopReason::Converged]
         } else {
             Vec::new()
@@ -607,6 +621,38 @@ mod tests {
             }
         }
         (a, None)
+    }
+
+    /// Six empty rounds stop a run, but once a basin is modelled (6 dimensions
+    /// and more) and the rounds alternate between novelty and reward, six of
+    /// each: twelve.
+    #[test]
+    fn the_stop_waits_for_empty_rounds_of_each_ranking() {
+        let d = 6;
+        let bounds = Bounds::cube(d, -1.0, 1.0).unwrap();
+        let mut a = DpReps::new(
+            DpRepsParams::default().validate(d).unwrap(),
+            bounds.clone(),
+            0,
+        )
+        .unwrap();
+        let stops = |a: &DpReps| !a.stop_reasons().is_empty();
+        a.empty_explorations = 6;
+        assert!(stops(&a));
+        let mut cov = vec![0.0; d * d];
+        for j in 0..d {
+            cov[j * d + j] = 1e-6;
+        }
+        a.basins.push(basins::BasinModel {
+            top: vec![0.0; d],
+            reward: 0.0,
+            shape: GaussianSearch::new(vec![0.0; d], cov, bounds, 0).unwrap(),
+        });
+        assert!(!stops(&a));
+        a.empty_explorations = 11;
+        assert!(!stops(&a));
+        a.empty_explorations = 12;
+        assert!(stops(&a));
     }
 
     /// Dropped within a few iterations, long before it could converge (its

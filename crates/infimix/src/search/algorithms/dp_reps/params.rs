@@ -133,8 +133,9 @@ pub struct ExplorationParams {
     /// this many times. Default 5.
     pub doublings: usize,
     /// Report [`crate::search::ask_tell::StopReason::Converged`] after this many
-    /// exploration batches in a row that found no new mode; 0 never stops.
-    /// Default 6, `doublings + 1`: the run stops only when a batch of the
+    /// exploration batches in a row that found no new mode, of each ranking
+    /// (once rounds alternate between novelty and reward, this times
+    /// `novelty_period`); 0 never stops. Default 6, `doublings + 1`: the run stops only when a batch of the
     /// largest size, 2^doublings times the first, has found nothing after every
     /// smaller one did, since a basin too small for one batch size is often hit
     /// by a batch twice the size. At 3 (the default until issue 23) the run
@@ -143,8 +144,7 @@ pub struct ExplorationParams {
     /// (seed 0), over 10 seeds at peak ratio 0.831 against 0.997 with the whole
     /// budget, and on problem 11 at 0.817 against 1.000. At 6 every problem 1 to
     /// 13 reaches its whole-budget peak ratio in 10 seeds, and problems 2, 4, 7,
-    /// 9 and 10 still stop early (docs/cec2013.md; in 10 to 20 dimensions it is
-    /// not yet safe: P19 0.458 against 0.500 in 3 seeds). (Waiting after the
+    /// 9 and 10 still stop early (docs/cec2013.md). (Waiting after the
     /// last new solution as long as it took to find it, a doubling rule, left
     /// P11 at 0.817 on top of 3, and on top of 6 changed no peak ratio and cost
     /// evaluations.) A
@@ -206,7 +206,7 @@ pub struct ExplorationParams {
     /// the novelty ranks high), the novelty the small steep basins that the
     /// reward never samples best. Default 2. With the default population, 10
     /// seeds of `funnels:D:4` all four found, period 2 / 1 / never: 10-D 10 /
-    /// 10 / 9, 20-D 8 / 10 / 6 (never: with population 2 d (d + 3));
+    /// 10 / 9, 20-D 9 / 10 / 6 (never: with population 2 d (d + 3));
     /// `via-obstacle:2` all four classes in 20 / 16 / 20 of 20 seeds
     /// (docs/algorithm.md).
     pub novelty_period: usize,
