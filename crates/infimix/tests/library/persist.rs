@@ -287,6 +287,27 @@ fn version_1_files_read_back_as_the_current_version() {
     }
 }
 
+/// A version-1 file holds its pending points, and a file is written back
+/// without them (they are drawn again when it is read): so points that are not
+/// the batch its state draws (here, a hand edit of one coordinate; the fuzzer
+/// found an exploration size edited to 64 beside 200 points) are refused when
+/// read, not accepted and then lost.
+#[test]
+fn a_pending_batch_that_the_state_does_not_draw_is_refused() {
+    let bytes = std::fs::read(format!("{V1_SEEDS}dp-reps.json")).unwrap();
+    assert!(StateFile::from_text(&bytes, "dp-reps.json").is_ok());
+    let mut tree: Value = serde_json::from_slice(&bytes).unwrap();
+    let x = &mut tree["session"]["algorithm"]["dp-reps"]["pending"]["points"][3][0];
+    *x = json!(x.as_f64().unwrap() + 1e-9);
+    let err = StateFile::from_text(tree.to_string().as_bytes(), "edited.json")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("edited.json") && err.contains("pending batch is not the one"),
+        "{err}"
+    );
+}
+
 /// A 10-D dp-reps file as version 2 wrote it (the population left to its
 /// default, no novelty keys) continues as the same run with version 2's
 /// defaults written out: version 3's defaults in 6 dimensions and more (a

@@ -405,6 +405,19 @@ impl DpRepsSaved {
                 })
             })
             .collect::<Result<_>>()?;
+        if let Some(pending) = &a.pending {
+            // A file written before `asked` holds its pending points; they must
+            // be the batch its state draws, since the file is written back with
+            // the mark alone and the batch drawn again when that is read.
+            let mut fresh = a.clone();
+            fresh.pending = None;
+            fresh.ask()?;
+            if fresh.pending.as_ref() != Some(pending) {
+                return Err(Error::input(
+                    "dp-reps: the pending batch is not the one the state draws (was the file edited?)",
+                ));
+            }
+        }
         if self.asked {
             if a.pending.is_some() {
                 return Err(Error::input(
