@@ -104,7 +104,7 @@ pub fn check_toml(data: &[u8]) -> Outcome {
 }
 
 /// The state-file reader ([`StateFile::from_text`]; JSON state files of
-/// ask/tell runs and `solve` checkpoints, versions 1 and 2): an accepted state
+/// ask/tell runs and `solve` checkpoints, versions 1 to 3): an accepted state
 /// written back reads back to the same text.
 pub fn check_state(data: &[u8]) -> Outcome {
     let mut out = Outcome::default();
