@@ -15,7 +15,10 @@ fn bad(what: &str) -> String {
     format!("version 2 state: {what}")
 }
 
-/// Version 2's default population, `max(20, 2 d (d + 3))`.
+/// Version 2's default population, `max(20, 2 d (d + 3))`. Written out, not
+/// `RepsParams::default_population`, though that is the same formula today:
+/// what a version-2 file means must not move if reps's default does (as
+/// `v1` keeps version 1's defaults as literals).
 fn v2_population(d: usize) -> usize {
     d.saturating_mul(d.saturating_add(3))
         .saturating_mul(2)
