@@ -99,6 +99,7 @@ pub mod prelude {
     pub use crate::search::algorithms::dp_reps_thesis::{DpRepsThesis, DpRepsThesisParams};
     pub use crate::search::algorithms::hireps::{HiReps, HiRepsParams};
     pub use crate::search::algorithms::ladips::{Ladips, LadipsParams};
+    pub use crate::search::algorithms::options::OptionRule;
     pub use crate::search::algorithms::reps::{Reps, RepsParams};
     pub use crate::search::ask_tell::{AskTell, IterationDiagnostics, Solution, StopReason};
     pub use crate::search::config::{RunConfig, RunSpec};

@@ -13,6 +13,7 @@ use crate::dpmm::mixture::Mixture;
 use crate::error::{Error, Result};
 use crate::problems::Bounds;
 use rand::{Rng, RngExt};
+use rand_distr::Distribution;
 
 /// A Gaussian mixture to sample parameter vectors from, inside a box.
 #[derive(Debug, Clone, PartialEq)]

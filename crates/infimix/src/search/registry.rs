@@ -26,6 +26,7 @@ use crate::search::algorithms::dp_reps::{DpReps, DpRepsParams};
 use crate::search::algorithms::dp_reps_thesis::{DpRepsThesis, DpRepsThesisParams};
 use crate::search::algorithms::hireps::{HiReps, HiRepsParams};
 use crate::search::algorithms::ladips::{Ladips, LadipsParams};
+use crate::search::algorithms::options::OptionRule;
 use crate::search::algorithms::options::{DEFAULT_OPTIONS, MAX_OPTIONS};
 use crate::search::algorithms::reps::{Reps, RepsParams};
 use crate::search::ask_tell::{AskTell, ComponentView, IterationDiagnostics, Solution, StopReason};

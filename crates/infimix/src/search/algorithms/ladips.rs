@@ -35,11 +35,10 @@
 use crate::error::Result;
 use crate::search::algorithms::hireps::dual::{EntropyRegime, HiRepsDual};
 use crate::search::algorithms::options::{
-    Batch, OptionMixture, OptionRule, OptionSearch, OptionSettings, OptionsParams, PRUNE,
-    UpdateStats, check_rule,
+    OptionMixture, OptionRule, OptionSearch, OptionsParams, PRUNE, RuleCommon, Told, UpdateStats,
 };
 use crate::search::ask_tell::flag;
-use crate::search::params::{Checked, ConvergenceParams, fraction, positive};
+use crate::search::params::{ConvergenceParams, fraction, positive};
 use serde::{Deserialize, Serialize};
 
 /// Hyperparameters of [`Ladips`]. Every field has a default; unknown fields are
@@ -94,23 +93,6 @@ impl Default for LadipsParams {
         }
     }
 }
-impl LadipsParams {
-    /// The algorithm on `bounds`, its random numbers drawn from `seed`: these
-    /// hyperparameters checked for the box's dimension, then the run built.
-    pub fn build(&self, bounds: crate::problems::Bounds, seed: u64) -> Result<Ladips> {
-        let d = bounds.dim();
-        Ladips::new(self.validate(d)?, bounds, seed)
-    }
-
-    /// Checks the hyperparameters for dimension `d`: positive KL bounds,
-    /// `kappa >= 0`, a gating floor in `[0, 1]`, the options and the tolerances.
-    pub fn validate(&self, d: usize) -> Result<Checked<Self>> {
-        check_rule(self, self.epsilon, self.kappa, d)?;
-        positive(Self::NAME, "gating.epsilon", self.gating.epsilon)?;
-        fraction(Self::NAME, "gating.floor", self.gating.floor)?;
-        Ok(Checked::new(self.clone(), d))
-    }
-}
 
 /// The layered mixture search (name `"ladips"`); see the module documentation.
 pub type Ladips = OptionSearch<LadipsParams>;
@@ -118,26 +100,23 @@ pub type Ladips = OptionSearch<LadipsParams>;
 impl OptionRule for LadipsParams {
     const NAME: &'static str = "ladips";
 
-    fn check(&self, d: usize) -> Result<Checked<Self>> {
-        LadipsParams::validate(self, d)
+    fn common(&self) -> RuleCommon<'_> {
+        RuleCommon {
+            epsilon: self.epsilon,
+            kappa: self.kappa,
+            options: &self.options,
+            convergence: &self.convergence,
+        }
     }
 
-    fn options(&self) -> &OptionsParams {
-        &self.options
+    /// The gating's KL bound positive and its floor in `[0, 1]`.
+    fn check_own(&self, _d: usize) -> Result<()> {
+        positive(Self::NAME, "gating.epsilon", self.gating.epsilon)?;
+        fraction(Self::NAME, "gating.floor", self.gating.floor)
     }
 
-    fn convergence(&self) -> &ConvergenceParams {
-        &self.convergence
-    }
-
-    fn update(
-        &self,
-        mixture: &OptionMixture,
-        settings: &OptionSettings,
-        batch: &Batch,
-        rewards: &[f64],
-    ) -> Result<(OptionMixture, UpdateStats)> {
-        let (next, step) = ladips_update(mixture, settings, self, batch, rewards)?;
+    fn update(&self, told: &Told<'_>) -> Result<(OptionMixture, UpdateStats)> {
+        let (next, step) = ladips_update(told, self)?;
         let g = &next.gating;
         let gating_entropy = -g
             .iter()
@@ -195,13 +174,13 @@ fn apply_floor(pi: &mut [f64], floor: f64) {
     }
 }
 
-fn ladips_update(
-    mixture: &OptionMixture,
-    settings: &OptionSettings,
-    params: &LadipsParams,
-    batch: &Batch,
-    rewards: &[f64],
-) -> Result<(OptionMixture, LadipsStep)> {
+fn ladips_update(told: &Told<'_>, params: &LadipsParams) -> Result<(OptionMixture, LadipsStep)> {
+    let Told {
+        mixture,
+        settings,
+        batch,
+        rewards,
+    } = *told;
     let n = batch.points.len();
     let k = mixture.k();
     let lr = mixture.log_responsibilities(&batch.points);

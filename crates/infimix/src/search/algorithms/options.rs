@@ -159,41 +159,77 @@ impl OptionsParams {
     }
 }
 
+/// The hyperparameters that every [`OptionRule`] has: the KL bound `epsilon`
+/// and the relative entropy bound `kappa` of its updates, its options and its
+/// convergence test.
+#[derive(Debug, Clone, Copy)]
+pub struct RuleCommon<'a> {
+    /// The KL bound of the update (> 0).
+    pub epsilon: f64,
+    /// The entropy bound relative to the current entropy (>= 0).
+    pub kappa: f64,
+    /// The options.
+    pub options: &'a OptionsParams,
+    /// The convergence test.
+    pub convergence: &'a ConvergenceParams,
+}
+
+/// What an update of an [`OptionRule`] learns from: the mixture that drew the
+/// batch, its settings, the batch and the batch's rewards.
+#[derive(Debug, Clone, Copy)]
+pub struct Told<'a> {
+    /// The mixture the batch was drawn from.
+    pub mixture: &'a OptionMixture,
+    /// The settings of the options' refits.
+    pub settings: &'a OptionSettings,
+    /// The batch.
+    pub batch: &'a Batch,
+    /// One reward per point of the batch.
+    pub rewards: &'a [f64],
+}
+
 /// The update rule of a mixture search, and where its options and convergence
 /// test are: implemented by the hyperparameters of `hireps` and `ladips`.
 pub trait OptionRule: Clone {
     /// The algorithm's name.
     const NAME: &'static str;
-    /// Checks the hyperparameters for dimension `d`.
-    fn check(&self, d: usize) -> Result<Checked<Self>>;
-    /// The options.
-    fn options(&self) -> &OptionsParams;
-    /// The convergence test.
-    fn convergence(&self) -> &ConvergenceParams;
+    /// The hyperparameters every rule has.
+    fn common(&self) -> RuleCommon<'_>;
+    /// Checks the rule's own hyperparameters for dimension `d`, after the
+    /// common ones have passed [`OptionRule::validate`]'s checks.
+    fn check_own(&self, d: usize) -> Result<()>;
     /// The new mixture after the batch and its rewards, and the update's
     /// diagnostics.
-    fn update(
-        &self,
-        mixture: &OptionMixture,
-        settings: &OptionSettings,
-        batch: &Batch,
-        rewards: &[f64],
-    ) -> Result<(OptionMixture, UpdateStats)>;
-}
+    fn update(&self, told: &Told<'_>) -> Result<(OptionMixture, UpdateStats)>;
 
-/// What every [`OptionRule`] checks for dimension `d`: the KL bound
-/// `epsilon > 0` and the relative entropy bound `kappa >= 0` of its updates,
-/// its options and its convergence test.
-pub(crate) fn check_rule<R: OptionRule>(
-    rule: &R,
-    epsilon: f64,
-    kappa: f64,
-    d: usize,
-) -> Result<()> {
-    positive(R::NAME, "epsilon", epsilon)?;
-    non_negative(R::NAME, "kappa", kappa)?;
-    rule.options().validate(R::NAME, d)?;
-    rule.convergence().validate(R::NAME)
+    /// The options.
+    fn options(&self) -> &OptionsParams {
+        self.common().options
+    }
+
+    /// The convergence test.
+    fn convergence(&self) -> &ConvergenceParams {
+        self.common().convergence
+    }
+
+    /// Checks the hyperparameters for dimension `d`: `epsilon > 0`,
+    /// `kappa >= 0`, the options and the convergence test, then the rule's own
+    /// ([`OptionRule::check_own`]).
+    fn validate(&self, d: usize) -> Result<Checked<Self>> {
+        let c = self.common();
+        positive(Self::NAME, "epsilon", c.epsilon)?;
+        non_negative(Self::NAME, "kappa", c.kappa)?;
+        c.options.validate(Self::NAME, d)?;
+        c.convergence.validate(Self::NAME)?;
+        self.check_own(d)?;
+        Ok(Checked::new(self.clone(), d))
+    }
+
+    /// The algorithm on `bounds`, its random numbers drawn from `seed`: these
+    /// hyperparameters checked for the box's dimension, then the run built.
+    fn build(&self, bounds: Bounds, seed: u64) -> Result<OptionSearch<Self>> {
+        OptionSearch::new(self.validate(bounds.dim())?, bounds, seed)
+    }
 }
 
 /// The diagnostics of one update of an [`OptionRule`].
@@ -394,9 +430,12 @@ impl<R: OptionRule + Send> AskTell for OptionSearch<R> {
     fn tell(&mut self, rewards: &[f64]) -> Result<IterationDiagnostics> {
         let batch = pending_batch(self.pending.as_ref())?;
         check_rewards(rewards, batch.points.len())?;
-        let (mut next, stats) =
-            self.params
-                .update(&self.mixture, &self.settings, batch, rewards)?;
+        let (mut next, stats) = self.params.update(&Told {
+            mixture: &self.mixture,
+            settings: &self.settings,
+            batch,
+            rewards,
+        })?;
         next.update_bests(batch, rewards);
         let (mean_reward, best, worst) = reward_stats(rewards);
         let n = rewards.len();
@@ -756,7 +795,7 @@ impl<R: OptionRule> OptionSearchSaved<R> {
     pub fn restore(self) -> Result<OptionSearch<R>> {
         let algo = R::NAME;
         let d = self.bounds.dim();
-        let mut a = OptionSearch::new(self.params.check(d)?, self.bounds.clone(), self.seed)?;
+        let mut a = OptionSearch::new(self.params.validate(d)?, self.bounds.clone(), self.seed)?;
         let k = a.mixture.k();
         if self.options.len() != k || self.gating.len() != k {
             return Err(Error::input(format!(

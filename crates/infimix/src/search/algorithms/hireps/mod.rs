@@ -33,11 +33,10 @@ pub mod dual;
 
 use crate::error::{Error, Result};
 use crate::search::algorithms::options::{
-    Batch, OptionMixture, OptionRule, OptionSearch, OptionSettings, OptionsParams, PRUNE,
-    UpdateStats, check_rule,
+    OptionMixture, OptionRule, OptionSearch, OptionsParams, PRUNE, RuleCommon, Told, UpdateStats,
 };
 use crate::search::ask_tell::flag;
-use crate::search::params::{Checked, ConvergenceParams, below_ln_n};
+use crate::search::params::{ConvergenceParams, below_ln_n};
 use crate::search::reps::RepsRegime;
 use dual::{EntropyRegime, HiRepsDual};
 use serde::{Deserialize, Serialize};
@@ -73,19 +72,25 @@ impl Default for HiRepsParams {
         }
     }
 }
-impl HiRepsParams {
-    /// The algorithm on `bounds`, its random numbers drawn from `seed`: these
-    /// hyperparameters checked for the box's dimension, then the run built.
-    pub fn build(&self, bounds: crate::problems::Bounds, seed: u64) -> Result<HiReps> {
-        let d = bounds.dim();
-        HiReps::new(self.validate(d)?, bounds, seed)
+
+/// Hierarchical REPS with `K` Gaussian options (name `"hireps"`); see the module
+/// documentation.
+pub type HiReps = OptionSearch<HiRepsParams>;
+
+impl OptionRule for HiRepsParams {
+    const NAME: &'static str = "hireps";
+
+    fn common(&self) -> RuleCommon<'_> {
+        RuleCommon {
+            epsilon: self.epsilon,
+            kappa: self.kappa,
+            options: &self.options,
+            convergence: &self.convergence,
+        }
     }
 
-    /// Checks the hyperparameters for dimension `d`: a positive KL bound below
-    /// `ln N` for the batch of `N = K lambda` samples, `kappa >= 0`, the options
-    /// and the tolerances.
-    pub fn validate(&self, d: usize) -> Result<Checked<Self>> {
-        check_rule(self, self.epsilon, self.kappa, d)?;
+    /// The KL bound below `ln N` for the batch of `N = K lambda` samples.
+    fn check_own(&self, d: usize) -> Result<()> {
         // A run or state file may hold counts whose product overflows.
         let (population, k) = (self.options.population(d), self.options.k);
         let n = population.checked_mul(k).ok_or_else(|| {
@@ -95,39 +100,11 @@ impl HiRepsParams {
                 Self::NAME
             ))
         })?;
-        below_ln_n(Self::NAME, self.epsilon, n)?;
-        Ok(Checked::new(self.clone(), d))
-    }
-}
-
-/// Hierarchical REPS with `K` Gaussian options (name `"hireps"`); see the module
-/// documentation.
-pub type HiReps = OptionSearch<HiRepsParams>;
-
-impl OptionRule for HiRepsParams {
-    const NAME: &'static str = "hireps";
-
-    fn check(&self, d: usize) -> Result<Checked<Self>> {
-        HiRepsParams::validate(self, d)
+        below_ln_n(Self::NAME, self.epsilon, n)
     }
 
-    fn options(&self) -> &OptionsParams {
-        &self.options
-    }
-
-    fn convergence(&self) -> &ConvergenceParams {
-        &self.convergence
-    }
-
-    fn update(
-        &self,
-        mixture: &OptionMixture,
-        settings: &OptionSettings,
-        batch: &Batch,
-        rewards: &[f64],
-    ) -> Result<(OptionMixture, UpdateStats)> {
-        let (next, step) =
-            hireps_update(mixture, settings, batch, rewards, self.epsilon, self.kappa)?;
+    fn update(&self, told: &Told<'_>) -> Result<(OptionMixture, UpdateStats)> {
+        let (next, step) = hireps_update(told, self.epsilon, self.kappa)?;
         let stats = UpdateStats {
             eta: step.eta,
             kl: step.kl,
@@ -151,14 +128,13 @@ impl OptionRule for HiRepsParams {
 
 /// The HiREPS update of `mixture` for one batch (steps 2 to 4 of the module
 /// documentation): returns the new mixture and the dual's solution.
-fn hireps_update(
-    mixture: &OptionMixture,
-    settings: &OptionSettings,
-    batch: &Batch,
-    rewards: &[f64],
-    epsilon: f64,
-    kappa: f64,
-) -> Result<(OptionMixture, HiRepsStep)> {
+fn hireps_update(told: &Told<'_>, epsilon: f64, kappa: f64) -> Result<(OptionMixture, HiRepsStep)> {
+    let Told {
+        mixture,
+        settings,
+        batch,
+        rewards,
+    } = *told;
     let n = batch.points.len();
     let k = mixture.k();
     let lr = mixture.log_responsibilities(&batch.points);
