@@ -16,6 +16,7 @@
 //! evaluated by one forward substitution. A draw is `x = mu + L z` with
 //! `z ~ N(0, I)` (Murphy 2012, section 23.2.3), since `Cov(L z) = L L^T`.
 
+use super::{Multivariate, sealed};
 use crate::error::{Error, Result, check_finite};
 use crate::linalg::Cholesky;
 use crate::special::LN_2PI;
@@ -87,51 +88,25 @@ impl MvNormal {
     pub fn covariance(&self) -> DMatrix<f64> {
         self.chol.reconstruct()
     }
+}
 
-    /// ln N(x | mu, Sigma) (Murphy 2012, eq. 4.1), with no heap allocation for
-    /// `d <= 16` (a stack buffer; larger `d` allocates `d` floats: use
-    /// [`MvNormal::log_pdf_with`] in hot loops).
-    ///
-    /// A hot-loop kernel that does not validate: if `x.len() != d` it returns
-    /// NaN; use [`MvNormal::try_log_pdf`] to get an error instead.
-    pub fn log_pdf(&self, x: &[f64]) -> f64 {
-        with_work(self.dim(), |work| self.log_pdf_with(x, work))
+impl Multivariate for MvNormal {
+    fn dim(&self) -> usize {
+        MvNormal::dim(self)
     }
 
-    /// [`MvNormal::log_pdf`] with caller-provided scratch `work` of length at
-    /// least `d`; never allocates. Returns NaN if `x.len() != d` or
-    /// `work.len() < d`.
-    pub fn log_pdf_with(&self, x: &[f64], work: &mut [f64]) -> f64 {
+    /// ln N(x | mu, Sigma) (Murphy 2012, eq. 4.1).
+    fn log_pdf_with(&self, x: &[f64], work: &mut [f64]) -> f64 {
         if x.len() != self.dim() || work.len() < self.dim() {
             return f64::NAN;
         }
         let q = mahalanobis_sq(&self.chol, x, &self.mean, work);
         self.log_norm - 0.5 * q
     }
+}
 
-    /// [`MvNormal::log_pdf`] that checks `x`: a wrong length or a non-finite
-    /// entry is [`Error::InvalidInput`].
-    pub fn try_log_pdf(&self, x: &[f64]) -> Result<f64> {
-        check_point(x, self.dim())?;
-        Ok(self.log_pdf(x))
-    }
-
-    /// One draw `x = mu + L z`, `z ~ N(0, I)`.
-    pub fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> Vec<f64> {
-        let mut out = vec![0.0; self.dim()];
-        self.fill_sample(rng, &mut out);
-        out
-    }
-
-    /// One draw written into `out` (length `d`), with no allocation.
-    ///
-    /// Errors: `out.len() != d` is [`Error::InvalidInput`] (and nothing is drawn).
-    pub fn sample_into<R: Rng + ?Sized>(&self, rng: &mut R, out: &mut [f64]) -> Result<()> {
-        check_len("output buffer", out, self.dim())?;
-        self.fill_sample(rng, out);
-        Ok(())
-    }
-
+impl sealed::Fill for MvNormal {
+    /// `x = mu + L z`, `z ~ N(0, I)`.
     fn fill_sample<R: Rng + ?Sized>(&self, rng: &mut R, out: &mut [f64]) {
         draw_correlated(&self.chol, rng, out);
         for (v, m) in out.iter_mut().zip(&self.mean) {
@@ -142,7 +117,7 @@ impl MvNormal {
 
 impl Distribution<Vec<f64>> for MvNormal {
     fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> Vec<f64> {
-        MvNormal::sample(self, rng)
+        super::draw(self, rng)
     }
 }
 

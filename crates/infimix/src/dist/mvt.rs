@@ -26,10 +26,8 @@
 //!
 //! i.e. `x | u ~ N(mu, Sigma nu / u)`.
 
-use super::mvnormal::{
-    check_len, check_location, check_point, draw_correlated, mahalanobis_sq, spd_cholesky,
-    with_work,
-};
+use super::mvnormal::{check_location, draw_correlated, mahalanobis_sq, spd_cholesky};
+use super::{Multivariate, sealed};
 use crate::error::{Error, Result};
 use crate::linalg::Cholesky;
 use crate::special::{LN_PI, ln_gamma};
@@ -122,21 +120,15 @@ impl MvStudentT {
     pub fn covariance(&self) -> Option<DMatrix<f64>> {
         (self.dof > 2.0).then(|| self.scale.reconstruct() * (self.dof / (self.dof - 2.0)))
     }
+}
 
-    /// ln T(x | mu, Sigma, nu) (Murphy 2012, eq. 2.71), with no heap allocation
-    /// for `d <= 16` (larger `d` allocates `d` floats: use
-    /// [`MvStudentT::log_pdf_with`] in hot loops).
-    ///
-    /// A hot-loop kernel that does not validate: if `x.len() != d` it returns
-    /// NaN; use [`MvStudentT::try_log_pdf`] to get an error instead.
-    pub fn log_pdf(&self, x: &[f64]) -> f64 {
-        with_work(self.dim(), |work| self.log_pdf_with(x, work))
+impl Multivariate for MvStudentT {
+    fn dim(&self) -> usize {
+        MvStudentT::dim(self)
     }
 
-    /// [`MvStudentT::log_pdf`] with caller-provided scratch `work` of length at
-    /// least `d`; never allocates. Returns NaN if `x.len() != d` or
-    /// `work.len() < d`.
-    pub fn log_pdf_with(&self, x: &[f64], work: &mut [f64]) -> f64 {
+    /// ln T(x | mu, Sigma, nu) (Murphy 2012, eq. 2.71).
+    fn log_pdf_with(&self, x: &[f64], work: &mut [f64]) -> f64 {
         let d = self.dim();
         if x.len() != d || work.len() < d {
             return f64::NAN;
@@ -144,33 +136,12 @@ impl MvStudentT {
         let q = mahalanobis_sq(&self.scale, x, &self.loc, work);
         self.log_norm - 0.5 * (self.dof + d as f64) * (q / self.dof).ln_1p()
     }
+}
 
-    /// [`MvStudentT::log_pdf`] that checks `x`: a wrong length or a non-finite
-    /// entry is [`Error::InvalidInput`].
-    pub fn try_log_pdf(&self, x: &[f64]) -> Result<f64> {
-        check_point(x, self.dim())?;
-        Ok(self.log_pdf(x))
-    }
-
-    /// One draw `x = mu + L z / sqrt(u / nu)`, `z ~ N(0, I)`, `u ~ chi2(nu)`.
-    ///
-    /// For very small `nu` (below about 0.05) `u` can underflow to 0, giving an
-    /// infinite draw: the distribution's tail is that heavy.
-    pub fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> Vec<f64> {
-        let mut out = vec![0.0; self.dim()];
-        self.fill_sample(rng, &mut out);
-        out
-    }
-
-    /// One draw written into `out` (length `d`), with no allocation.
-    ///
-    /// Errors: `out.len() != d` is [`Error::InvalidInput`] (and nothing is drawn).
-    pub fn sample_into<R: Rng + ?Sized>(&self, rng: &mut R, out: &mut [f64]) -> Result<()> {
-        check_len("output buffer", out, self.dim())?;
-        self.fill_sample(rng, out);
-        Ok(())
-    }
-
+impl sealed::Fill for MvStudentT {
+    /// `x = mu + L z / sqrt(u / nu)`, `z ~ N(0, I)`, `u ~ chi2(nu)`. For very
+    /// small `nu` (below about 0.05) `u` can underflow to 0, giving an infinite
+    /// draw: the distribution's tail is that heavy.
     fn fill_sample<R: Rng + ?Sized>(&self, rng: &mut R, out: &mut [f64]) {
         draw_correlated(&self.scale, rng, out);
         let u: f64 = self.chi2.sample(rng);
@@ -180,6 +151,12 @@ impl MvStudentT {
         for (v, m) in out.iter_mut().zip(&self.loc) {
             *v = m + *v * f;
         }
+    }
+}
+
+impl Distribution<Vec<f64>> for MvStudentT {
+    fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> Vec<f64> {
+        super::draw(self, rng)
     }
 }
 
@@ -204,12 +181,6 @@ pub(crate) fn ln_gamma_ratio(a: f64, h: f64) -> f64 {
     let b = a + h;
     (b - 0.5) * (h / a).ln_1p() + h * a.ln() - h + (1.0 / b - 1.0 / a) / 12.0
         - (1.0 / (b * b * b) - 1.0 / (a * a * a)) / 360.0
-}
-
-impl Distribution<Vec<f64>> for MvStudentT {
-    fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> Vec<f64> {
-        MvStudentT::sample(self, rng)
-    }
 }
 
 #[cfg(test)]

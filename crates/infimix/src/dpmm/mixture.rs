@@ -3,12 +3,14 @@
 //! p(x) = sum_k pi_k N(x | mu_k, Sigma_k). Log densities, responsibilities and
 //! labels of new points are computed in log space with a max-shifted log-sum-exp.
 
+use crate::dist::Multivariate;
 use crate::dist::mvnormal::MvNormal;
 use crate::error::{Error, Result, check_finite};
 use crate::linalg::Cholesky;
 use crate::special::log_sum_exp;
 use nalgebra::DMatrix;
 use rand::{Rng, RngExt};
+use rand_distr::Distribution;
 use serde::{Deserialize, Serialize};
 
 /// A finite Gaussian mixture with weights pi_k (summing to 1), means mu_k and

@@ -8,12 +8,14 @@
 //! in the Student-t mixture, a covariance used where its factor belongs, a
 //! missing normalising term).
 
+use infimix::dist::Multivariate;
 use infimix::dist::mvnormal::MvNormal;
 use infimix::dist::mvt::MvStudentT;
 use infimix::dist::wishart::{InverseWishart, Wishart};
 use nalgebra::DMatrix;
 use rand::SeedableRng;
 use rand::rngs::ChaCha8Rng;
+use rand_distr::Distribution as _;
 use statrs::distribution::{
     ChiSquared, Continuous, ContinuousCDF, FisherSnedecor, InverseGamma, Normal, StudentsT,
 };

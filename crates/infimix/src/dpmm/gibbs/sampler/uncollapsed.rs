@@ -3,6 +3,7 @@
 //! posterior after each label sweep.
 
 use super::GibbsSampler;
+use crate::dist::Multivariate;
 use crate::dist::mvnormal::MvNormal;
 use crate::dpmm::gibbs::params::{Variant, Weighting};
 use crate::dpmm::mixture::Mixture;
