@@ -321,28 +321,27 @@ fn gaussian(mut dist: Value) -> Result<(Value, Value), String> {
 fn reps(old: &mut Map<String, Value>) -> Result<Map<String, Value>, String> {
     let (params, seed) = params_and_seed("reps", old)?;
     let (distribution, bounds) = gaussian(take(old, "dist")?)?;
-    Ok(json_map(json!({
-        "params": params,
-        "seed": seed,
-        "bounds": bounds,
-        "distribution": distribution,
-        "pending": take(old, "pending")?,
-        "iteration": take(old, "iteration")?,
-        "evaluations": take(old, "evaluations")?,
-        "last": take(old, "last")?,
-    })))
+    assemble(
+        old,
+        [
+            ("params", params),
+            ("seed", seed),
+            ("bounds", bounds),
+            ("distribution", distribution),
+        ],
+        &["pending", "iteration", "evaluations", "last"],
+    )
 }
 
 fn sub_policy(mut c: Value) -> Result<Value, String> {
     let c = object(&mut c, "a sub-policy")?;
     let (distribution, _) = gaussian(take(c, "dist")?)?;
-    Ok(json!({
-        "distribution": distribution,
-        "best_x": take(c, "best_x")?,
-        "best_reward": take(c, "best_reward")?,
-        "last_improved": take(c, "last_improved")?,
-        "spread": c.remove("spread").unwrap_or(Value::Null),
-    }))
+    let spread = c.remove("spread").unwrap_or(Value::Null);
+    Ok(Value::Object(assemble(
+        c,
+        [("distribution", distribution), ("spread", spread)],
+        &["best_x", "best_reward", "last_improved"],
+    )?))
 }
 
 fn dp_reps(old: &mut Map<String, Value>) -> Result<Map<String, Value>, String> {
@@ -407,20 +406,26 @@ fn dp_reps(old: &mut Map<String, Value>) -> Result<Map<String, Value>, String> {
             json!({"points": take(b, "points")?, "parts": parts})
         }
     };
-    Ok(json_map(json!({
-        "params": params,
-        "seed": seed,
-        "bounds": take(old, "bounds")?,
-        "sub_policies": sub_policies,
-        "archive": take(old, "archive")?,
-        "candidates": candidates,
-        "pending": pending,
-        "iteration": take(old, "iteration")?,
-        "evaluations": take(old, "evaluations")?,
-        "explorations": take(old, "explorations")?,
-        "empty_explorations": take(old, "empty_explorations")?,
-        "round_spawned": old.remove("round_spawned").unwrap_or(json!(0)),
-    })))
+    let round_spawned = old.remove("round_spawned").unwrap_or(json!(0));
+    assemble(
+        old,
+        [
+            ("params", params),
+            ("seed", seed),
+            ("sub_policies", Value::Array(sub_policies)),
+            ("candidates", Value::Array(candidates)),
+            ("pending", pending),
+            ("round_spawned", round_spawned),
+        ],
+        &[
+            "bounds",
+            "archive",
+            "iteration",
+            "evaluations",
+            "explorations",
+            "empty_explorations",
+        ],
+    )
 }
 
 fn thesis(old: &mut Map<String, Value>) -> Result<Map<String, Value>, String> {
@@ -438,16 +443,16 @@ fn thesis(old: &mut Map<String, Value>) -> Result<Map<String, Value>, String> {
         Value::Null => Value::Null,
         _ => return Err(bad("the pending batch is not [labels, points]")),
     };
-    Ok(json_map(json!({
-        "params": params,
-        "seed": seed,
-        "bounds": take(old, "bounds")?,
-        "mixture": mixture,
-        "pending": pending,
-        "component_rewards": take(old, "component_rewards")?,
-        "iteration": take(old, "iteration")?,
-        "evaluations": take(old, "evaluations")?,
-    })))
+    assemble(
+        old,
+        [
+            ("params", params),
+            ("seed", seed),
+            ("mixture", mixture),
+            ("pending", pending),
+        ],
+        &["bounds", "component_rewards", "iteration", "evaluations"],
+    )
 }
 
 fn options_search(name: &str, old: &mut Map<String, Value>) -> Result<Map<String, Value>, String> {
@@ -463,33 +468,42 @@ fn options_search(name: &str, old: &mut Map<String, Value>) -> Result<Map<String
         .map(|mut o| {
             let o = object(&mut o, "an option")?;
             let (distribution, _) = gaussian(take(o, "dist")?)?;
-            Ok(json!({
-                "distribution": distribution,
-                "best_x": take(o, "best_x")?,
-                "best_reward": take(o, "best_reward")?,
-            }))
+            let m = assemble(
+                o,
+                [("distribution", distribution)],
+                &["best_x", "best_reward"],
+            )?;
+            Ok(Value::Object(m))
         })
         .collect::<Result<Vec<_>, String>>()?;
     let flat = match take(old, "last")? {
         Value::Null => Value::Null,
         mut l => take(object(&mut l, "the last update")?, "flat")?,
     };
-    Ok(json_map(json!({
-        "params": params,
-        "seed": seed,
-        "bounds": take(m, "bounds")?,
-        "options": options,
-        "gating": take(m, "gating")?,
-        "pending": take(old, "pending")?,
-        "iteration": take(old, "iteration")?,
-        "evaluations": take(old, "evaluations")?,
-        "flat": flat,
-    })))
+    let mut state = assemble(
+        m,
+        [
+            ("params", params),
+            ("seed", seed),
+            ("options", Value::Array(options)),
+            ("flat", flat),
+        ],
+        &["bounds", "gating"],
+    )?;
+    state.extend(assemble(old, [], &["pending", "iteration", "evaluations"])?);
+    Ok(state)
 }
 
-fn json_map(v: Value) -> Map<String, Value> {
-    match v {
-        Value::Object(m) => m,
-        _ => Map::new(),
+/// A version-2 object: the fields `built` from version-1 ones, and each key of
+/// `kept` taken from `old` as it is.
+fn assemble<const B: usize>(
+    old: &mut Map<String, Value>,
+    built: [(&str, Value); B],
+    kept: &[&str],
+) -> Result<Map<String, Value>, String> {
+    let mut m: Map<String, Value> = built.into_iter().map(|(k, v)| (k.to_string(), v)).collect();
+    for &k in kept {
+        m.insert(k.to_string(), take(old, k)?);
     }
+    Ok(m)
 }
