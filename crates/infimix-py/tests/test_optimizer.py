@@ -3,7 +3,7 @@ executors, errors, and the Rust library's results."""
 
 import pickle
 import subprocess
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import Future, ProcessPoolExecutor, ThreadPoolExecutor
 
 import numpy as np
 import pytest
@@ -123,6 +123,90 @@ def test_process_pool_gives_the_serial_result():
     np.testing.assert_array_equal(serial.x, parallel.x)
     np.testing.assert_array_equal(serial.values, parallel.values)
     np.testing.assert_array_equal(serial.xbest, parallel.xbest)
+
+
+class CountingPool:
+    """A two-worker executor that evaluates in this process and records the
+    size of every task it is given, and the number of tasks per batch."""
+
+    _max_workers = 2
+
+    def __init__(self):
+        self.tasks = []
+        self.per_batch = []
+
+    def map(self, fn, chunks):
+        chunks = list(chunks)
+        self.tasks.extend(len(c) for c in chunks)
+        self.per_batch.append(len(chunks))
+        return [fn(c) for c in chunks]
+
+
+class FakeClient:
+    """What optimize uses of a Dask Client: map submits and returns futures,
+    gather waits for their values (threads stand in for the workers)."""
+
+    def __init__(self, pool):
+        self.pool = pool
+
+    def nthreads(self):
+        return {"tcp://a": 1, "tcp://b": 1}
+
+    def submit(self, fn, *args):
+        return self.pool.submit(fn, *args)
+
+    def map(self, fn, chunks):
+        return [self.pool.submit(fn, c) for c in chunks]
+
+    def gather(self, futures):
+        return [f.result() for f in futures]
+
+
+def test_batches_are_evaluated_four_chunks_per_worker():
+    serial = Optimizer([(-6, 6), (-6, 6)], seed=2, budget=3_000).optimize(himmelblau)
+    pool = CountingPool()
+    chunked = Optimizer([(-6, 6), (-6, 6)], seed=2, budget=3_000).optimize(
+        himmelblau, executor=pool
+    )
+    np.testing.assert_array_equal(serial.x, chunked.x)
+    np.testing.assert_array_equal(serial.values, chunked.values)
+    assert sum(pool.tasks) == serial.evaluations
+    # A batch goes out as at most 8 tasks (2 workers x 4), not one per point.
+    assert max(pool.tasks) > 1
+    assert max(pool.per_batch) <= 8
+
+    pool = CountingPool()
+    sized = Optimizer([(-6, 6), (-6, 6)], seed=2, budget=3_000).optimize(
+        himmelblau, executor=pool, chunksize=7
+    )
+    np.testing.assert_array_equal(serial.x, sized.x)
+    assert max(pool.tasks) == 7
+
+
+def test_a_dask_like_client_is_accepted_as_it_is():
+    serial = Optimizer([(-6, 6), (-6, 6)], seed=3, budget=2_000).optimize(himmelblau)
+    with ThreadPoolExecutor(max_workers=2) as threads:
+        client = Optimizer([(-6, 6), (-6, 6)], seed=3, budget=2_000).optimize(
+            himmelblau, executor=FakeClient(threads)
+        )
+    np.testing.assert_array_equal(serial.x, client.x)
+    np.testing.assert_array_equal(serial.values, client.values)
+
+
+def test_an_executor_that_returns_futures_is_refused_clearly():
+    class FuturesOnly:
+        def map(self, fn, chunks):
+            out = []
+            for c in chunks:
+                f: Future[list[float]] = Future()
+                f.set_result(fn(c))
+                out.append(f)
+            return out
+
+    with pytest.raises(TypeError, match="Future objects, not the values"):
+        Optimizer(2, seed=0, budget=500).optimize(himmelblau, executor=FuturesOnly())
+    with pytest.raises(ValueError, match="chunksize=0"):
+        Optimizer(2, seed=0, budget=500).optimize(himmelblau, executor=CountingPool(), chunksize=0)
 
 
 def test_same_batches_as_the_command_line(tmp_path):

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import functools
 import json
+import math
 import numbers
+import os
 import secrets
 from typing import Any, Callable, Iterable, Protocol, SupportsFloat, Union, overload
 
@@ -14,16 +17,18 @@ from . import _core
 
 
 class Executor(Protocol):
-    """What ``Optimizer.optimize(executor=...)`` needs: a ``map(f, rows)``
-    method, as ``concurrent.futures`` executors, ``multiprocessing`` and Ray
-    pools and Dask's ``client.get_executor()`` have."""
+    """What ``Optimizer.optimize(executor=...)`` needs: a ``map(fn, chunks)``
+    method that returns the values of ``fn`` in order, as ``concurrent.futures``
+    executors, ``multiprocessing`` and Ray pools and Dask's
+    ``client.get_executor()`` have (a Dask ``Client``, whose ``map`` returns
+    futures, is accepted too: its futures are gathered)."""
 
     def map(
         self,
-        fn: Callable[[NDArray[np.float64]], SupportsFloat],
-        iterable: list[NDArray[np.float64]],
+        fn: Callable[[list[NDArray[np.float64]]], list[float]],
+        iterable: list[list[NDArray[np.float64]]],
         /,
-    ) -> Iterable[SupportsFloat]: ...
+    ) -> Iterable[list[float]]: ...
 
 
 class HasBounds(Protocol):
@@ -265,6 +270,7 @@ class Optimizer:
         f: Callable[[NDArray[np.float64]], SupportsFloat],
         executor: Executor | None = None,
         callback: Callable[[Optimizer], object] | None = None,
+        chunksize: int | None = None,
     ) -> OptimizeResult:
         """Run to the end: ask, evaluate ``f`` on every point, tell, repeat.
 
@@ -272,22 +278,31 @@ class Optimizer:
         ----------
         f : callable
             ``f(x) -> float`` for a point ``x`` of shape (d,).
-        executor : object with a ``map(f, iterable)`` method, or None
-            Evaluates each batch, e.g. a ``concurrent.futures.ProcessPoolExecutor``
-            (``f`` must then be picklable), Dask's ``client.get_executor()`` or a
-            ``multiprocessing`` / Ray pool. None: in this process, in order.
-            The result does not depend on it.
+        executor : object with a ``map(fn, iterable)`` method, a Dask ``Client``, or None
+            Evaluates each batch in chunks of ``chunksize`` points, one task
+            per chunk: a ``concurrent.futures.ProcessPoolExecutor`` (``f`` must
+            then be picklable), a ``multiprocessing`` or Ray pool, a Dask
+            ``Client`` or its ``client.get_executor()``. None: in this process,
+            in order. The result does not depend on it, nor on ``chunksize``.
         callback : callable or None
             Called as ``callback(optimizer)`` after every tell.
+        chunksize : int or None
+            Points per task (>= 1). None: the batch split into four chunks per
+            worker of the executor (one task costs a process pool about a
+            millisecond and a Dask cluster several, so a task per point can
+            cost more than ``f``).
 
         Returns
         -------
         OptimizeResult
         """
+        if chunksize is not None:
+            chunksize = _integer("chunksize", chunksize, minimum=1)
+        values_of = _batch_evaluator(f, executor, chunksize)
+
         def evaluate(X: NDArray[np.float64]) -> list[float]:
-            rows = list(X)
-            values = list(map(f, rows) if executor is None else executor.map(f, rows))
-            return self._reward(np.asarray([float(v) for v in values], dtype=np.float64)).tolist()
+            values = np.asarray(values_of(list(X)), dtype=np.float64)
+            return self._reward(values).tolist()
 
         # One iteration of the library's run loop per step: ask, evaluate, tell.
         while self._run.step(evaluate):
@@ -326,6 +341,76 @@ def _box(bounds: BoundsLike) -> tuple[list[float], list[float]]:
             "coordinate (shape (d, 2)), or a scipy.optimize.Bounds"
         )
     return [float(v) for v in b[:, 0]], [float(v) for v in b[:, 1]]
+
+
+def _evaluate_chunk(
+    f: Callable[[NDArray[np.float64]], SupportsFloat], rows: list[NDArray[np.float64]]
+) -> list[float]:
+    """``f`` on each row of a chunk; at module level, so that process pools can
+    pickle it (with ``f``)."""
+    return [float(f(x)) for x in rows]
+
+
+def _workers(executor: object) -> int:
+    """How many tasks ``executor`` runs at once, as far as it tells: a
+    ``concurrent.futures`` executor's or ``multiprocessing`` pool's workers, a
+    Dask client's threads (also behind ``client.get_executor()``), else the
+    machine's cores."""
+    for attr in ("_max_workers", "_processes"):
+        n = getattr(executor, attr, None)
+        if isinstance(n, int) and n > 0:
+            return n
+    client = getattr(executor, "_client", executor)
+    nthreads = getattr(client, "nthreads", None)
+    if callable(nthreads):
+        try:
+            total = sum(int(v) for v in nthreads().values())
+        except Exception:  # a client that cannot say: fall back to the cores
+            total = 0
+        if total > 0:
+            return total
+    return os.cpu_count() or 1
+
+
+def _batch_evaluator(
+    f: Callable[[NDArray[np.float64]], SupportsFloat],
+    executor: Any,
+    chunksize: int | None,
+) -> Callable[[list[NDArray[np.float64]]], list[float]]:
+    """The values of ``f`` on a batch's rows, in order: in this process, or on
+    ``executor`` one task per chunk of rows (see ``Optimizer.optimize``)."""
+    if executor is None:
+        return functools.partial(_evaluate_chunk, f)
+    task = functools.partial(_evaluate_chunk, f)
+    # A Dask Client: map returns futures, gather waits for their values.
+    is_client = callable(getattr(executor, "gather", None)) and callable(
+        getattr(executor, "submit", None)
+    )
+    workers = _workers(executor)
+
+    def evaluate(rows: list[NDArray[np.float64]]) -> list[float]:
+        size = chunksize or max(1, math.ceil(len(rows) / (4 * workers)))
+        chunks = [rows[i : i + size] for i in range(0, len(rows), size)]
+        parts = executor.map(task, chunks)
+        if is_client:
+            parts = executor.gather(parts)
+        values: list[float] = []
+        for part in parts:
+            if not isinstance(part, list):
+                raise TypeError(
+                    f"executor.map returned {type(part).__name__} objects, not the values of "
+                    "the function: pass an executor whose map returns values (a "
+                    "concurrent.futures executor, a multiprocessing or Ray pool, "
+                    "client.get_executor()) or a Dask Client itself"
+                )
+            values.extend(part)
+        if len(values) != len(rows):
+            raise ValueError(
+                f"executor.map returned {len(values)} values for {len(rows)} points"
+            )
+        return values
+
+    return evaluate
 
 
 def _integer(name: str, value: object, minimum: int) -> int:
