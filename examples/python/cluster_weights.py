@@ -53,13 +53,13 @@ def main():
     rows = []
 
     t = time.perf_counter()
-    m = DirichletProcessGaussianMixture("gibbs", random_state=0).fit(X)
+    m = DirichletProcessGaussianMixture(method="gibbs", random_state=0).fit(X)
     rows.append(("infimix Gibbs, points", time.perf_counter() - t, occupied(m.weights_), nmi(y, m.labels_)))
 
     # The weighted summary: distinct grid points and their counts.
     grid, inverse, counts = np.unique(np.round(X, 1), axis=0, return_inverse=True, return_counts=True)
     t = time.perf_counter()
-    mw = DirichletProcessGaussianMixture("gibbs", random_state=0).fit(grid, sample_weight=counts)
+    mw = DirichletProcessGaussianMixture(method="gibbs", random_state=0).fit(grid, sample_weight=counts)
     elapsed = time.perf_counter() - t
     rows.append(
         (f"infimix Gibbs, {len(grid)} weighted grid points", elapsed, occupied(mw.weights_),
@@ -67,7 +67,7 @@ def main():
     )
 
     t = time.perf_counter()
-    mv = DirichletProcessGaussianMixture("vi", random_state=0).fit(X)
+    mv = DirichletProcessGaussianMixture(method="vi", random_state=0).fit(X)
     rows.append(("infimix VI, points", time.perf_counter() - t, occupied(mv.weights_), nmi(y, mv.labels_)))
 
     t = time.perf_counter()

@@ -29,7 +29,7 @@ def blobs(n_per=60, seed=0):
 @pytest.mark.parametrize("method", ["gibbs", "vi"])
 def test_recovers_well_separated_clusters(method):
     X, y = blobs()
-    m = DirichletProcessGaussianMixture(method, random_state=3).fit(X)
+    m = DirichletProcessGaussianMixture(method=method, random_state=3).fit(X)
     assert m.n_components_ == 4
     assert adjusted_rand_score(y, m.predict(X)) == 1.0
     assert adjusted_rand_score(y, m.labels_) == 1.0
@@ -68,8 +68,8 @@ def test_same_seed_same_fit_and_fit_predict_is_the_partition():
 def test_integer_weights_equal_duplicated_rows(method):
     X, _ = blobs(n_per=40, seed=2)
     w = np.random.default_rng(5).integers(1, 4, size=len(X))
-    weighted = DirichletProcessGaussianMixture(method, random_state=1).fit(X, sample_weight=w)
-    repeated = DirichletProcessGaussianMixture(method, random_state=1).fit(np.repeat(X, w, axis=0))
+    weighted = DirichletProcessGaussianMixture(method=method, random_state=1).fit(X, sample_weight=w)
+    repeated = DirichletProcessGaussianMixture(method=method, random_state=1).fit(np.repeat(X, w, axis=0))
     assert weighted.n_components_ == repeated.n_components_ == 4
     order_w = np.lexsort(weighted.means_.T)
     order_r = np.lexsort(repeated.means_.T)
@@ -127,13 +127,17 @@ def test_bad_weights_and_parameters_are_value_errors_with_the_reason():
     with pytest.raises(ValueError, match="alpha"):
         DirichletProcessGaussianMixture(weight_concentration_prior=0.0).fit(X)
     with pytest.raises(ValueError, match="method"):
-        DirichletProcessGaussianMixture("em").fit(X)
+        DirichletProcessGaussianMixture(method="em").fit(X)
     with pytest.raises(ValueError, match="n_components"):
-        DirichletProcessGaussianMixture("vi", n_components=0).fit(X)
+        DirichletProcessGaussianMixture(method="vi", n_components=0).fit(X)
     with pytest.warns(UserWarning, match="no effect on the Gibbs sampler"):
-        DirichletProcessGaussianMixture("gibbs", n_components=5).fit(X)
+        DirichletProcessGaussianMixture(method="gibbs", n_components=5).fit(X)
     with pytest.raises(ValueError, match="sampler"):
         DirichletProcessGaussianMixture(sampler="slice").fit(X)
+    # Keyword-only, as scikit-learn's BayesianGaussianMixture: a positional 5
+    # (meant as n_components) is not taken as the method.
+    with pytest.raises(TypeError, match="positional"):
+        DirichletProcessGaussianMixture(5)  # type: ignore[call-arg, arg-type]
 
 
 def test_unfitted_and_wrong_width_raise():
@@ -231,7 +235,7 @@ def test_same_result_as_the_command_line(method, tmp_path):
     )
     labels = np.loadtxt(tmp_path / "l.csv", dtype=int)
     model = json.loads((tmp_path / "m.json").read_text())
-    m = DirichletProcessGaussianMixture(method, random_state=11).fit(X, sample_weight=w)
+    m = DirichletProcessGaussianMixture(method=method, random_state=11).fit(X, sample_weight=w)
     np.testing.assert_array_equal(m.labels_, labels)
     comps = model["components"]
     np.testing.assert_allclose(m.weights_, [c["weight"] for c in comps], rtol=1e-12)
@@ -257,7 +261,7 @@ EXPECTED_FAILED_CHECKS = {
 @pytest.mark.parametrize("method", ["gibbs", "vi"])
 def test_check_estimator(method):
     results = check_estimator(
-        DirichletProcessGaussianMixture(method, random_state=0),
+        DirichletProcessGaussianMixture(method=method, random_state=0),
         expected_failed_checks=EXPECTED_FAILED_CHECKS[method],
         on_fail=None,
     )
@@ -274,7 +278,7 @@ def test_one_gaussian_is_one_cluster_in_any_dimension(method, d):
     # The learned prior: the old fixed default cut 500 points of one standard
     # Gaussian into 463 clusters at d = 10 and 500 at d = 100.
     X = np.random.default_rng(d).standard_normal((300, d))
-    m = DirichletProcessGaussianMixture(method, random_state=0).fit(X)
+    m = DirichletProcessGaussianMixture(method=method, random_state=0).fit(X)
     assert m.n_components_ == 1
 
 
@@ -285,8 +289,8 @@ def test_relative_weights_warn_and_rescaled_fit_the_unweighted_data(method):
     X, y = blobs()
     w = np.full(len(X), 1.0 / len(X))
     with pytest.warns(UserWarning, match="multiplicities"):
-        DirichletProcessGaussianMixture(method, random_state=3).fit(X, sample_weight=w)
-    m = DirichletProcessGaussianMixture(method, random_state=3).fit(
+        DirichletProcessGaussianMixture(method=method, random_state=3).fit(X, sample_weight=w)
+    m = DirichletProcessGaussianMixture(method=method, random_state=3).fit(
         X, sample_weight=relative_weights(w)
     )
     np.testing.assert_allclose(relative_weights(w), 1.0)

@@ -35,7 +35,8 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
     weight 0 leaves the row out of the fit).
 
     Parameters are named as in :class:`sklearn.mixture.BayesianGaussianMixture`
-    where they mean the same.
+    where they mean the same, and are keyword-only as there (so that
+    ``DirichletProcessGaussianMixture(5)`` is an error, not ``method=5``).
 
     Parameters
     ----------
@@ -151,8 +152,8 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
 
     def __init__(
         self,
-        method: str = "gibbs",
         *,
+        method: str = "gibbs",
         n_components: int | None = None,
         max_iter: int | None = None,
         tol: float = 1e-6,
