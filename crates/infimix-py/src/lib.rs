@@ -187,6 +187,9 @@ struct Fitted {
     /// Gibbs only: ln p(z, x | alpha) of the reported state, and its sweep.
     log_joint: Option<f64>,
     chosen_sweep: Option<usize>,
+    /// The prior of the fit: the fixed one, or a learned one at the
+    /// hyperparameters of the reported state (Gibbs) or the final ones (VI).
+    prior: NiwPrior,
 }
 
 /// Fits a Dirichlet-process mixture of Gaussians to the rows of `x` by
@@ -311,6 +314,7 @@ fn fit_mixture<'py>(
                     alpha: fit.alpha,
                     converged: None,
                     lower_bound: None,
+                    prior: fit.prior,
                 })
             })?
         }
@@ -338,6 +342,7 @@ fn fit_mixture<'py>(
                     converged: Some(fit.converged),
                     log_joint: None,
                     chosen_sweep: None,
+                    prior: fit.prior,
                 })
             })?
         }
@@ -356,6 +361,14 @@ fn fit_mixture<'py>(
     out.set_item("lower_bound", fitted.lower_bound)?;
     out.set_item("log_joint", fitted.log_joint)?;
     out.set_item("chosen_sweep", fitted.chosen_sweep)?;
+    let (p, d) = (&fitted.prior, fitted.prior.dim());
+    out.set_item(
+        "mean_prior",
+        Array1::from(p.mu_0().to_vec()).into_pyarray(py),
+    )?;
+    out.set_item("mean_precision_prior", p.kappa_0())?;
+    out.set_item("degrees_of_freedom_prior", p.nu_0())?;
+    out.set_item("covariance_prior", to_array2(py, p.psi_0().to_vec(), d, d)?)?;
     Ok(out)
 }
 

@@ -172,6 +172,32 @@ def test_priors_and_sampling():
         assert np.linalg.norm(Xs[ks == k].mean(axis=0) - m.means_[k]) < 0.2
     counts = np.bincount(ks, minlength=m.n_components_) / 2000
     np.testing.assert_allclose(counts, m.weights_, atol=0.05)
+    # The fitted prior is the one given.
+    np.testing.assert_array_equal(m.mean_prior_, [4.0, 4.0])
+    assert m.mean_precision_prior_ == 0.1
+    assert m.degrees_of_freedom_prior_ == 5.0
+    np.testing.assert_array_equal(m.covariance_prior_, 0.5 * np.eye(2))
+
+
+@pytest.mark.parametrize("method", ["gibbs", "vi"])
+def test_precisions_and_the_learned_prior(method):
+    X, _ = blobs(n_per=30)
+    m = DirichletProcessGaussianMixture(method=method, random_state=0).fit(X)
+    eye = np.broadcast_to(np.eye(2), m.covariances_.shape)
+    np.testing.assert_allclose(m.precisions_ @ m.covariances_, eye, atol=1e-9)
+    # precisions_cholesky_ as scikit-learn's: upper triangular, P P^T = precision.
+    P = m.precisions_cholesky_
+    np.testing.assert_array_equal(np.tril(P, -1), 0.0)
+    np.testing.assert_allclose(P @ np.transpose(P, (0, 2, 1)), m.precisions_, rtol=1e-12)
+    # The learned prior (the default): mu_0 the data mean, kappa_0 = 0.01,
+    # nu_0 = d + 1 + g > d + 1, Psi_0 = c g diag(data variance) with c g > 0.
+    np.testing.assert_allclose(m.mean_prior_, X.mean(axis=0), rtol=1e-12)
+    assert m.mean_precision_prior_ > 0
+    assert m.degrees_of_freedom_prior_ > 3.0
+    psi = m.covariance_prior_
+    np.testing.assert_array_equal(psi, np.diag(np.diag(psi)))
+    ratio = np.diag(psi) / X.var(axis=0)
+    assert ratio[0] > 0 and ratio[0] == pytest.approx(ratio[1], rel=1e-9)
 
 
 def test_fits_release_the_gil():

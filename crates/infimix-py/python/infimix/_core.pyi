@@ -49,6 +49,10 @@ class _FitResult(TypedDict):
     lower_bound: float | None
     log_joint: float | None
     chosen_sweep: int | None
+    mean_prior: NDArray[np.float64]
+    mean_precision_prior: float
+    degrees_of_freedom_prior: float
+    covariance_prior: NDArray[np.float64]
 
 def fit_mixture(
     x: NDArray[np.float64],

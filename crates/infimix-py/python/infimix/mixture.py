@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.linalg import solve_triangular
 from scipy.special import logsumexp
 from sklearn.base import BaseEstimator, DensityMixin
 from sklearn.exceptions import ConvergenceWarning
@@ -114,6 +115,17 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
         The component means.
     covariances_ : ndarray of shape (n_components_, n_features, n_features)
         The component covariances.
+    precisions_ : ndarray of shape (n_components_, n_features, n_features)
+        Their inverses.
+    precisions_cholesky_ : ndarray of shape (n_components_, n_features, n_features)
+        The Cholesky factors of the precisions, as scikit-learn's ``full``
+        covariance type: ``precisions_[k] = P @ P.T`` for the upper-triangular
+        ``P = precisions_cholesky_[k]``.
+    mean_prior_, mean_precision_prior_, degrees_of_freedom_prior_, covariance_prior_
+        The Normal-inverse-Wishart prior of the fit (mu_0 of shape (n_features,),
+        kappa_0, nu_0, and Psi_0 of shape (n_features, n_features)): the one
+        given, or the learned one at the hyperparameters of the reported state
+        (Gibbs) or the final ones (VI).
     n_components_ : int
         The number of occupied components.
     labels_ : ndarray of shape (n_samples,)
@@ -141,6 +153,12 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
     weights_: NDArray[np.float64]
     means_: NDArray[np.float64]
     covariances_: NDArray[np.float64]
+    precisions_: NDArray[np.float64]
+    precisions_cholesky_: NDArray[np.float64]
+    mean_prior_: NDArray[np.float64]
+    mean_precision_prior_: float
+    degrees_of_freedom_prior_: float
+    covariance_prior_: NDArray[np.float64]
     n_components_: int
     labels_: NDArray[np.intp]
     converged_: bool | None
@@ -276,6 +294,14 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
         self.weights_ = weights[order]
         self.means_ = means[order]
         self.covariances_ = result["covariances"][order]
+        self.precisions_cholesky_ = _precisions_cholesky(self.covariances_)
+        self.precisions_ = self.precisions_cholesky_ @ np.transpose(
+            self.precisions_cholesky_, (0, 2, 1)
+        )
+        self.mean_prior_ = result["mean_prior"]
+        self.mean_precision_prior_ = result["mean_precision_prior"]
+        self.degrees_of_freedom_prior_ = result["degrees_of_freedom_prior"]
+        self.covariance_prior_ = result["covariance_prior"]
         self.n_components_ = len(self.weights_)
         self.labels_ = rank[result["labels"]].astype(np.intp)
         self.converged_ = result["converged"]
@@ -381,3 +407,14 @@ def _pair(name: str, value: Any) -> tuple[float, float]:
 
 def _optional_float(value: float | None) -> float | None:
     return None if value is None else float(value)
+
+
+def _precisions_cholesky(covariances: NDArray[np.float64]) -> NDArray[np.float64]:
+    """For each covariance S = L L^T (L lower triangular), the upper-triangular
+    P = L^{-T} with S^{-1} = P P^T (scikit-learn's ``precisions_cholesky_``)."""
+    out = np.empty_like(covariances)
+    eye = np.eye(covariances.shape[1])
+    for k, s in enumerate(covariances):
+        lower = np.linalg.cholesky(s)
+        out[k] = solve_triangular(lower, eye, lower=True).T
+    return out
