@@ -196,12 +196,13 @@ struct Fitted {
 /// collapsed Gibbs sampling (`method="gibbs"`) or variational inference
 /// (`method="vi"`), with optional sample weights (multiplicities). Returns a
 /// dict: weights, means, covariances, labels, alpha, n_iter, converged,
-/// lower_bound (VI), log_joint and chosen_sweep (Gibbs).
+/// lower_bound (VI), log_joint and chosen_sweep (Gibbs), and the fit's prior.
 #[pyfunction]
 #[pyo3(signature = (
     x, sample_weight, *, method, seed, max_iter, tol, n_components,
     alpha, alpha_prior, mean_prior, mean_precision_prior, covariance_prior,
-    degrees_of_freedom_prior, sampler, split_merge, estimate, prune_fraction, merge_trials
+    degrees_of_freedom_prior, sampler, split_merge, estimate, prune_fraction, merge_trials,
+    n_init
 ))]
 #[allow(clippy::too_many_arguments)] // the estimator's hyperparameters, one argument each
 fn fit_mixture<'py>(
@@ -224,6 +225,7 @@ fn fit_mixture<'py>(
     estimate: &str,
     prune_fraction: f64,
     merge_trials: usize,
+    n_init: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
     let (data, n, d) = rows("X", &x)?;
     let weights = match &sample_weight {
@@ -326,6 +328,7 @@ fn fit_mixture<'py>(
                 concentration,
                 prune_fraction,
                 merge_trials,
+                n_init,
                 ..ViParams::default()
             };
             guarded(py, || {

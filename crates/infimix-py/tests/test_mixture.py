@@ -134,6 +134,10 @@ def test_bad_weights_and_parameters_are_value_errors_with_the_reason():
         DirichletProcessGaussianMixture(method="gibbs", n_components=5).fit(X)
     with pytest.raises(ValueError, match="sampler"):
         DirichletProcessGaussianMixture(sampler="slice").fit(X)
+    with pytest.raises(ValueError, match="n_init=2 is the number of starts"):
+        DirichletProcessGaussianMixture(method="gibbs", n_init=2).fit(X)
+    with pytest.raises(ValueError, match="n_init"):
+        DirichletProcessGaussianMixture(method="vi", n_init=0).fit(X)
     # Keyword-only, as scikit-learn's BayesianGaussianMixture: a positional 5
     # (meant as n_components) is not taken as the method.
     with pytest.raises(TypeError, match="positional"):
@@ -177,6 +181,20 @@ def test_priors_and_sampling():
     assert m.mean_precision_prior_ == 0.1
     assert m.degrees_of_freedom_prior_ == 5.0
     np.testing.assert_array_equal(m.covariance_prior_, 0.5 * np.eye(2))
+
+
+def test_several_vi_starts_keep_the_best_lower_bound():
+    rng = np.random.default_rng(4)
+    centres = np.array([[0.0, 0.0], [2.5, 0.0], [1.2, 2.2], [6.0, 1.0]])
+    X = np.repeat(centres, 100, axis=0) + rng.normal(size=(400, 2))
+    better = 0
+    for seed in range(4):
+        one = DirichletProcessGaussianMixture(method="vi", random_state=seed).fit(X)
+        best = DirichletProcessGaussianMixture(method="vi", n_init=4, random_state=seed).fit(X)
+        assert one.lower_bound_ is not None and best.lower_bound_ is not None
+        assert best.lower_bound_ >= one.lower_bound_
+        better += best.lower_bound_ > one.lower_bound_ + 1e-9 * abs(one.lower_bound_)
+    assert better >= 1
 
 
 @pytest.mark.parametrize("method", ["gibbs", "vi"])

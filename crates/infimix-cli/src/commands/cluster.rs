@@ -130,6 +130,12 @@ pub struct Args {
     /// (and no merge move helps). (VI only.)
     #[arg(long, value_name = "TOL", default_value_t = 1e-6)]
     pub tol: f64,
+
+    /// Variational inference: fit from this many starts (k-means++ seedings drawn
+    /// one after the other) and keep the one of highest ELBO; the first is the
+    /// fit of --n-init 1. (VI only.)
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    pub n_init: usize,
 }
 
 /// Inference method.
@@ -243,6 +249,7 @@ struct ViSettings {
     truncation: usize,
     max_iter: usize,
     tol: f64,
+    n_init: usize,
 }
 
 /// What the fit reports besides the mixture.
@@ -294,6 +301,13 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
     let conc = concentration(args.alpha, args.alpha_prior)?;
     if args.sweeps == 0 {
         bail!("--sweeps must be at least 1");
+    }
+    if args.method == Method::Gibbs && args.n_init != 1 {
+        bail!(
+            "--n-init {} is the number of starts of variational inference: add --method vi \
+             (a Gibbs chain starts once; for several chains run several --seed values)",
+            args.n_init
+        );
     }
     write::check_outputs(
         &[
@@ -384,11 +398,12 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
                 max_iter: args.max_iter,
                 tol: args.tol,
                 concentration: conc,
+                n_init: args.n_init,
                 ..ViParams::default()
             };
             params
                 .validate()
-                .context("--truncation / --max-iter / --tol")?;
+                .context("--truncation / --max-iter / --tol / --n-init")?;
             let spinner = progress::spinner("vi", ctx.quiet);
             let r = fit_vi(prior, &points.data, weights.as_deref(), &params, &mut rng);
             spinner.finish_and_clear();
@@ -439,6 +454,7 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
                     truncation: args.truncation,
                     max_iter: args.max_iter,
                     tol: args.tol,
+                    n_init: args.n_init,
                 }),
                 seed: args.seed,
                 prior: fit.prior,

@@ -232,6 +232,16 @@ fn bad_flags_fail_before_writing() {
         ),
         (vec!["--sweeps", "0"], 1, "--sweeps must be at least 1"),
         (
+            vec!["--n-init", "3"],
+            1,
+            "--n-init 3 is the number of starts of variational inference: add --method vi",
+        ),
+        (
+            vec!["--method", "vi", "--n-init", "0"],
+            1,
+            "n_init must be at least 1",
+        ),
+        (
             vec!["--plot", "out.jpg"],
             1,
             "the extension must be one of .png, .svg",

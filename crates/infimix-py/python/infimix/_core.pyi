@@ -74,6 +74,7 @@ def fit_mixture(
     estimate: str,
     prune_fraction: float,
     merge_trials: int,
+    n_init: int,
 ) -> _FitResult:
     """Fits a Dirichlet-process mixture of Gaussians to the rows of ``x``
     (``method``: ``"gibbs"`` or ``"vi"``)."""

@@ -106,6 +106,11 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
         are left out of the fitted mixture.
     merge_trials : int, default=10
         VI only: merge proposals per round (0: plain coordinate ascent).
+    n_init : int, default=1
+        VI only: the number of starts (k-means++ seedings drawn one after the
+        other); the fit of highest lower bound is kept, and the first start is
+        the fit of ``n_init=1``. A Gibbs chain starts once: ``n_init > 1`` with
+        ``method="gibbs"`` is a ValueError (run several ``random_state`` instead).
 
     Attributes
     ----------
@@ -187,6 +192,7 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
         estimate: str = "max_joint",
         prune_fraction: float = 1e-3,
         merge_trials: int = 10,
+        n_init: int = 1,
     ) -> None:
         self.method = method
         self.n_components = n_components
@@ -204,6 +210,7 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
         self.estimate = estimate
         self.prune_fraction = prune_fraction
         self.merge_trials = merge_trials
+        self.n_init = n_init
 
     # -- fitting ------------------------------------------------------------
 
@@ -260,6 +267,12 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
                 UserWarning,
                 stacklevel=3,
             )
+        n_init = _count("n_init", self.n_init)
+        if self.method == "gibbs" and n_init != 1:
+            raise ValueError(
+                f"n_init={n_init} is the number of starts of variational inference; a Gibbs "
+                "chain starts once: use method='vi', or fit with several random_state values"
+            )
         n_components = 20 if self.n_components is None else self.n_components
         max_iter = DEFAULT_MAX_ITER[self.method] if self.max_iter is None else self.max_iter
         alpha = self.weight_concentration_prior
@@ -282,6 +295,7 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
             estimate=str(self.estimate),
             prune_fraction=float(self.prune_fraction),
             merge_trials=_count("merge_trials", self.merge_trials, minimum=0),
+            n_init=n_init,
         )
         # Components by decreasing weight (the library's order), equal weights
         # (to rounding) by their means: the order then depends on the fitted

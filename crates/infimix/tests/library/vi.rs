@@ -370,6 +370,10 @@ fn bad_input_is_an_error() {
             ..ViParams::default()
         },
         ViParams {
+            n_init: 0,
+            ..ViParams::default()
+        },
+        ViParams {
             concentration: Concentration::Fixed(0.0),
             ..ViParams::default()
         },
@@ -394,6 +398,40 @@ fn bad_input_is_an_error() {
     }
     let e = run(&data, None, &bad[0]).unwrap_err();
     assert!(e.to_string().contains("truncation"), "{e}");
+}
+
+/// With `n_init` starts the fit is the one of highest final ELBO among them,
+/// and the first start is the `n_init = 1` fit: the ELBO is never lower, and on
+/// overlapping clusters, where the k-means++ start matters, it is higher for
+/// some seeds (it would never be if the extra starts were ignored).
+#[test]
+fn several_starts_keep_the_best_elbo() {
+    let means = [
+        vec![0.0, 0.0],
+        vec![2.5, 0.0],
+        vec![1.2, 2.2],
+        vec![6.0, 1.0],
+    ];
+    let (data, _) = blobs(400, &means, 1.0, 21);
+    let prior = NiwPrior::from_data(&data, 2, None).unwrap();
+    let last = |f: &ViFit| *f.elbo.last().unwrap();
+    let mut better = 0;
+    for seed in 0..8 {
+        let one = fit_with(&prior, &data, None, &ViParams::default(), seed);
+        let four = ViParams {
+            n_init: 4,
+            ..ViParams::default()
+        };
+        let best = fit_with(&prior, &data, None, &four, seed);
+        assert!(
+            last(&best) >= last(&one),
+            "seed {seed}: n_init = 4 lost ELBO"
+        );
+        if last(&best) > last(&one) + 1e-9 * last(&one).abs() {
+            better += 1;
+        }
+    }
+    assert!(better >= 1, "four starts never beat the first");
 }
 
 #[test]

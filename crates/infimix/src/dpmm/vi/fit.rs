@@ -40,7 +40,9 @@ pub struct ViFit {
 /// iterations and merge rounds as the [module docs](crate::dpmm::vi) say (stop
 /// when the ELBO's relative change is at most `params.tol` and no merge is
 /// accepted, or after `params.max_iter` iterations), and returns the fitted
-/// mixture of the final state ([`ViState::fit`]).
+/// mixture of the final state ([`ViState::fit`]). With `params.n_init` starts,
+/// that from each in turn (the generator continuing), and the fit of highest
+/// final ELBO (the first of equals).
 pub fn fit_vi<R: Rng + ?Sized>(
     prior: impl Into<BaseMeasure>,
     data: &[f64],
@@ -48,7 +50,17 @@ pub fn fit_vi<R: Rng + ?Sized>(
     params: &ViParams,
     rng: &mut R,
 ) -> Result<ViFit> {
-    ViState::new(prior, data, weights, params, rng)?.fit()
+    params.validate()?;
+    let prior = prior.into();
+    let final_elbo = |f: &ViFit| f.elbo.last().copied().unwrap_or(f64::NEG_INFINITY);
+    let mut best = ViState::new(prior.clone(), data, weights, params, rng)?.fit()?;
+    for _ in 1..params.n_init {
+        let fit = ViState::new(prior.clone(), data, weights, params, rng)?.fit()?;
+        if final_elbo(&fit) > final_elbo(&best) {
+            best = fit;
+        }
+    }
+    Ok(best)
 }
 
 impl ViState {

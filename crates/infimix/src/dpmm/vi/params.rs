@@ -50,6 +50,10 @@ pub struct ViParams {
     /// Merge proposals per round (0: plain coordinate ascent, no moves). See
     /// [`ViState::merge_round`](super::ViState::merge_round).
     pub merge_trials: usize,
+    /// Fits from this many starts (>= 1), one after the other from the same
+    /// generator; the one of highest final ELBO is returned (scikit-learn's
+    /// `n_init`). The first start is the fit that `n_init = 1` gives.
+    pub n_init: usize,
 }
 
 impl Default for ViParams {
@@ -62,6 +66,7 @@ impl Default for ViParams {
             init: ViInit::default(),
             prune_fraction: 1e-3,
             merge_trials: 10,
+            n_init: 1,
         }
     }
 }
@@ -76,6 +81,11 @@ impl ViParams {
         }
         if self.max_iter == 0 {
             return Err(Error::param("max_iter must be at least 1"));
+        }
+        if self.n_init == 0 {
+            return Err(Error::param(
+                "n_init must be at least 1 (the number of starts; 1 is one fit)",
+            ));
         }
         check_non_negative("tol", self.tol)?;
         if !(self.prune_fraction >= 0.0 && self.prune_fraction < 1.0) {
