@@ -11,7 +11,7 @@ from sklearn.exceptions import NotFittedError
 from sklearn.metrics import adjusted_rand_score
 from sklearn.utils.estimator_checks import check_estimator
 
-from infimix import DirichletProcessGaussianMixture
+from infimix import DirichletProcessGaussianMixture, expected_failed_checks
 
 from .conftest import infimix_cli
 
@@ -287,32 +287,19 @@ def test_same_result_as_the_command_line(method, tmp_path):
 
 
 # check_estimator: every check passes for Gibbs; for VI one is expected to fail
-# (docs/python.md, "scikit-learn's estimator checks").
-EXPECTED_FAILED_CHECKS = {
-    "gibbs": {},
-    "vi": {
-        "check_sample_weight_equivalence_on_dense_data": (
-            "truncated VI's stick-breaking posterior is not exchangeable: E[pi_k] depends "
-            "on a cluster's stick position k, which comes from the weighted k-means++ "
-            "start; integer weights and repeated rows draw different starts, so on the "
-            "check's data they reach the same partition with clusters of equal size on "
-            "different sticks, hence different weights and predict_proba"
-        ),
-    },
-}
-
-
+# (docs/python.md, "scikit-learn's estimator checks"), as the package says.
 @pytest.mark.parametrize("method", ["gibbs", "vi"])
 def test_check_estimator(method):
-    results = check_estimator(
-        DirichletProcessGaussianMixture(method=method, random_state=0),
-        expected_failed_checks=EXPECTED_FAILED_CHECKS[method],
-        on_fail=None,
+    estimator = DirichletProcessGaussianMixture(method=method, random_state=0)
+    expected = expected_failed_checks(estimator)
+    assert set(expected) == (
+        {"check_sample_weight_equivalence_on_dense_data"} if method == "vi" else set()
     )
+    results = check_estimator(estimator, expected_failed_checks=expected, on_fail=None)
     failed = [r["check_name"] for r in results if r["status"] == "failed"]
     assert failed == [], failed
     xfailed = {r["check_name"] for r in results if r["status"] == "xfail"}
-    assert xfailed == set(EXPECTED_FAILED_CHECKS[method])
+    assert xfailed == set(expected)
     assert sum(r["status"] == "passed" for r in results) >= 45
 
 

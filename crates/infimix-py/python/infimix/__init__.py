@@ -13,7 +13,7 @@ The numerical work is done in Rust (the ``infimix`` crate) by ``infimix._core``.
 """
 
 from ._core import __version__, algorithms, relative_weights
-from .mixture import DirichletProcessGaussianMixture
+from .mixture import DirichletProcessGaussianMixture, expected_failed_checks
 from .optimizer import OptimizeResult, Optimizer
 from .problems import Problem
 
@@ -24,5 +24,6 @@ __all__ = [
     "Problem",
     "__version__",
     "algorithms",
+    "expected_failed_checks",
     "relative_weights",
 ]

@@ -23,6 +23,27 @@ if TYPE_CHECKING:
 #: The default ``max_iter`` of each method: Gibbs sweeps, VI iterations.
 DEFAULT_MAX_ITER = {"gibbs": 100, "vi": 200}
 
+_VI_WEIGHT_CHECK = (
+    "truncated VI's stick-breaking posterior is not exchangeable: E[pi_k] depends "
+    "on a cluster's stick position k, which comes from the weighted k-means++ "
+    "start; integer weights and repeated rows draw different starts, so on the "
+    "check's data they reach the same partition with clusters of equal size on "
+    "different sticks, hence different weights and predict_proba"
+)
+
+
+def expected_failed_checks(estimator: DirichletProcessGaussianMixture) -> dict[str, str]:
+    """The scikit-learn estimator checks that ``estimator`` is known to fail,
+    each with the reason, for ``sklearn.utils.estimator_checks.check_estimator(
+    estimator, expected_failed_checks=expected_failed_checks(estimator))`` or
+    ``parametrize_with_checks(..., expected_failed_checks=expected_failed_checks)``:
+    none with ``method="gibbs"``; with ``method="vi"``,
+    ``check_sample_weight_equivalence_on_dense_data`` (docs/python.md,
+    "scikit-learn's estimator checks")."""
+    if getattr(estimator, "method", None) == "vi":
+        return {"check_sample_weight_equivalence_on_dense_data": _VI_WEIGHT_CHECK}
+    return {}
+
 
 class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
     """Dirichlet-process mixture of Gaussians with a Normal-inverse-Wishart prior.
