@@ -35,7 +35,8 @@
 use crate::error::Result;
 use crate::search::algorithms::hireps::dual::{EntropyRegime, HiRepsDual};
 use crate::search::algorithms::options::{
-    OptionMixture, OptionRule, OptionSearch, OptionsParams, PRUNE, RuleCommon, Told, UpdateStats,
+    OptionMixture, OptionRule, OptionSearch, OptionsParams, PRUNE, Told, UpdateStats,
+    common_from_fields,
 };
 use crate::search::ask_tell::flag;
 use crate::search::params::{ConvergenceParams, fraction, positive};
@@ -100,14 +101,7 @@ pub type Ladips = OptionSearch<LadipsParams>;
 impl OptionRule for LadipsParams {
     const NAME: &'static str = "ladips";
 
-    fn common(&self) -> RuleCommon<'_> {
-        RuleCommon {
-            epsilon: self.epsilon,
-            kappa: self.kappa,
-            options: &self.options,
-            convergence: &self.convergence,
-        }
-    }
+    common_from_fields!();
 
     /// The gating's KL bound positive and its floor in `[0, 1]`.
     fn check_own(&self, _d: usize) -> Result<()> {
@@ -175,12 +169,7 @@ fn apply_floor(pi: &mut [f64], floor: f64) {
 }
 
 fn ladips_update(told: &Told<'_>, params: &LadipsParams) -> Result<(OptionMixture, LadipsStep)> {
-    let Told {
-        mixture,
-        settings,
-        batch,
-        rewards,
-    } = *told;
+    let (mixture, settings, batch, rewards) = told.parts();
     let n = batch.points.len();
     let k = mixture.k();
     let lr = mixture.log_responsibilities(&batch.points);

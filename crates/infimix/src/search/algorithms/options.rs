@@ -188,6 +188,29 @@ pub struct Told<'a> {
     pub rewards: &'a [f64],
 }
 
+impl<'a> Told<'a> {
+    /// (mixture, settings, batch, rewards).
+    pub fn parts(&self) -> (&'a OptionMixture, &'a OptionSettings, &'a Batch, &'a [f64]) {
+        (self.mixture, self.settings, self.batch, self.rewards)
+    }
+}
+
+/// [`OptionRule::common`] for hyperparameters with the fields `epsilon`,
+/// `kappa`, `options` and `convergence` (those of `hireps` and `ladips`).
+macro_rules! common_from_fields {
+    () => {
+        fn common(&self) -> $crate::search::algorithms::options::RuleCommon<'_> {
+            $crate::search::algorithms::options::RuleCommon {
+                epsilon: self.epsilon,
+                kappa: self.kappa,
+                options: &self.options,
+                convergence: &self.convergence,
+            }
+        }
+    };
+}
+pub(crate) use common_from_fields;
+
 /// The update rule of a mixture search, and where its options and convergence
 /// test are: implemented by the hyperparameters of `hireps` and `ladips`.
 pub trait OptionRule: Clone {

@@ -33,7 +33,8 @@ pub mod dual;
 
 use crate::error::{Error, Result};
 use crate::search::algorithms::options::{
-    OptionMixture, OptionRule, OptionSearch, OptionsParams, PRUNE, RuleCommon, Told, UpdateStats,
+    OptionMixture, OptionRule, OptionSearch, OptionsParams, PRUNE, Told, UpdateStats,
+    common_from_fields,
 };
 use crate::search::ask_tell::flag;
 use crate::search::params::{ConvergenceParams, below_ln_n};
@@ -80,14 +81,7 @@ pub type HiReps = OptionSearch<HiRepsParams>;
 impl OptionRule for HiRepsParams {
     const NAME: &'static str = "hireps";
 
-    fn common(&self) -> RuleCommon<'_> {
-        RuleCommon {
-            epsilon: self.epsilon,
-            kappa: self.kappa,
-            options: &self.options,
-            convergence: &self.convergence,
-        }
-    }
+    common_from_fields!();
 
     /// The KL bound below `ln N` for the batch of `N = K lambda` samples.
     fn check_own(&self, d: usize) -> Result<()> {
@@ -129,12 +123,7 @@ impl OptionRule for HiRepsParams {
 /// The HiREPS update of `mixture` for one batch (steps 2 to 4 of the module
 /// documentation): returns the new mixture and the dual's solution.
 fn hireps_update(told: &Told<'_>, epsilon: f64, kappa: f64) -> Result<(OptionMixture, HiRepsStep)> {
-    let Told {
-        mixture,
-        settings,
-        batch,
-        rewards,
-    } = *told;
+    let (mixture, settings, batch, rewards) = told.parts();
     let n = batch.points.len();
     let k = mixture.k();
     let lr = mixture.log_responsibilities(&batch.points);
