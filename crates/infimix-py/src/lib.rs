@@ -16,7 +16,7 @@ use infimix::dpmm::concentration::Concentration;
 use infimix::dpmm::gibbs::SplitMergeParams;
 use infimix::dpmm::gibbs::{Estimate, GibbsFitParams, GibbsParams, Init, Variant, fit_gibbs};
 use infimix::dpmm::mixture::Mixture;
-use infimix::dpmm::vi::{ViParams, fit_vi};
+use infimix::dpmm::vi::{ViInit, ViParams, fit_vi};
 use infimix::niw::{BaseMeasure, NiwHyperprior, NiwPrior};
 use infimix::persist::StateFile;
 use infimix::problems::Bounds;
@@ -202,7 +202,7 @@ struct Fitted {
     x, sample_weight, *, method, seed, max_iter, tol, n_components,
     alpha, alpha_prior, mean_prior, mean_precision_prior, covariance_prior,
     degrees_of_freedom_prior, sampler, split_merge, estimate, prune_fraction, merge_trials,
-    n_init
+    n_init, init_labels=None, init_responsibilities=None
 ))]
 #[allow(clippy::too_many_arguments)] // the estimator's hyperparameters, one argument each
 fn fit_mixture<'py>(
@@ -226,6 +226,8 @@ fn fit_mixture<'py>(
     prune_fraction: f64,
     merge_trials: usize,
     n_init: usize,
+    init_labels: Option<Vec<usize>>,
+    init_responsibilities: Option<PyReadonlyArray2<'py, f64>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let (data, n, d) = rows("X", &x)?;
     let weights = match &sample_weight {
@@ -300,7 +302,7 @@ fn fit_mixture<'py>(
                     weights,
                     &GibbsFitParams {
                         sampler: params,
-                        init: Init::default(),
+                        init: init_labels.map_or_else(Init::default, Init::Labels),
                         sweeps: max_iter,
                         estimate,
                     },
@@ -329,7 +331,19 @@ fn fit_mixture<'py>(
                 prune_fraction,
                 merge_trials,
                 n_init,
-                ..ViParams::default()
+                init: match &init_responsibilities {
+                    None => ViInit::default(),
+                    Some(r) => {
+                        let (flat, rn, t) = rows("init_responsibilities", r)?;
+                        if rn != n || t != n_components {
+                            return Err(PyValueError::new_err(format!(
+                                "init_responsibilities is {rn} x {t}; expected n x n_components = \
+                                 {n} x {n_components}"
+                            )));
+                        }
+                        ViInit::Responsibilities(flat.to_vec())
+                    }
+                },
             };
             guarded(py, || {
                 params.validate()?;

@@ -197,6 +197,33 @@ def test_several_vi_starts_keep_the_best_lower_bound():
     assert better >= 1
 
 
+def test_warm_start_continues_from_the_last_fit():
+    X, _ = blobs(n_per=40)
+    # VI: from the last fit's responsibilities it needs a quarter of the
+    # iterations (66 cold, 16 warm: the merge rounds before stopping and the
+    # learned prior's two schedules) and keeps its lower bound.
+    m = DirichletProcessGaussianMixture(method="vi", random_state=0).fit(X)
+    cold_iter, cold_bound = m.n_iter_, m.lower_bound_
+    m.set_params(warm_start=True).fit(X)
+    assert m.n_iter_ < cold_iter / 3
+    assert m.lower_bound_ is not None and cold_bound is not None
+    assert m.lower_bound_ >= cold_bound - 1e-9 * abs(cold_bound)
+    # Gibbs: one sweep from the last fit's labels keeps its partition, where
+    # one sweep from the default start of a different seed is another chain.
+    g = DirichletProcessGaussianMixture(method="gibbs", random_state=0).fit(X)
+    before = g.labels_.copy()
+    g.set_params(warm_start=True, max_iter=1, random_state=5)
+    g.fit(X)
+    assert adjusted_rand_score(before, g.labels_) == 1.0
+    # A different number of features starts afresh.
+    g.fit(np.hstack([X, X[:, :1]]))
+    assert g.n_features_in_ == 3
+    with pytest.raises(ValueError, match="raise n_components"):
+        DirichletProcessGaussianMixture(method="vi", random_state=0).fit(X).set_params(
+            warm_start=True, n_components=2
+        ).fit(X)
+
+
 @pytest.mark.parametrize("method", ["gibbs", "vi"])
 def test_precisions_and_the_learned_prior(method):
     X, _ = blobs(n_per=30)

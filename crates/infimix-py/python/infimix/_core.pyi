@@ -75,6 +75,8 @@ def fit_mixture(
     prune_fraction: float,
     merge_trials: int,
     n_init: int,
+    init_labels: Sequence[int] | None = None,
+    init_responsibilities: NDArray[np.float64] | None = None,
 ) -> _FitResult:
     """Fits a Dirichlet-process mixture of Gaussians to the rows of ``x``
     (``method``: ``"gibbs"`` or ``"vi"``)."""

@@ -132,6 +132,12 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
         other); the fit of highest lower bound is kept, and the first start is
         the fit of ``n_init=1``. A Gibbs chain starts once: ``n_init > 1`` with
         ``method="gibbs"`` is a ValueError (run several ``random_state`` instead).
+    warm_start : bool, default=False
+        Start each fit after the first from the last fitted mixture, as
+        scikit-learn's ``warm_start``: Gibbs from its labels of the rows
+        (``predict``), VI from its responsibilities (``predict_proba``, one
+        start: ``n_init`` then applies to the first fit only). A fit on a
+        different number of features starts afresh.
 
     Attributes
     ----------
@@ -214,6 +220,7 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
         prune_fraction: float = 1e-3,
         merge_trials: int = 10,
         n_init: int = 1,
+        warm_start: bool = False,
     ) -> None:
         self.method = method
         self.n_components = n_components
@@ -232,6 +239,7 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
         self.prune_fraction = prune_fraction
         self.merge_trials = merge_trials
         self.n_init = n_init
+        self.warm_start = warm_start
 
     # -- fitting ------------------------------------------------------------
 
@@ -263,10 +271,12 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
         return self.labels_
 
     def _fit(self, X: ArrayLike, sample_weight: ArrayLike | None) -> None:
+        previous_d = getattr(self, "n_features_in_", None) if hasattr(self, "weights_") else None
         data: NDArray[np.float64] = validate_data(
             self, X, dtype=np.float64, order="C", ensure_min_samples=1
         )
         n, d = data.shape
+        warm = bool(self.warm_start) and previous_d == d
         if self.method not in DEFAULT_MAX_ITER:
             raise ValueError(f"method={self.method!r}; choose 'gibbs' or 'vi'")
         if sample_weight is not None:
@@ -296,6 +306,21 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
             )
         n_components = 20 if self.n_components is None else self.n_components
         max_iter = DEFAULT_MAX_ITER[self.method] if self.max_iter is None else self.max_iter
+        init_labels: list[int] | None = None
+        init_responsibilities: NDArray[np.float64] | None = None
+        if warm and self.method == "gibbs":
+            init_labels = [int(k) for k in self.predict(data)]
+        elif warm:
+            resp = self.predict_proba(data)
+            n_components = _count("n_components", n_components)
+            if resp.shape[1] > n_components:
+                raise ValueError(
+                    f"warm_start: the last fit has {resp.shape[1]} components, more than "
+                    f"n_components={n_components}; raise n_components or set warm_start=False"
+                )
+            init_responsibilities = np.zeros((n, n_components))
+            init_responsibilities[:, : resp.shape[1]] = resp
+            n_init = 1
         alpha = self.weight_concentration_prior
         result = _core.fit_mixture(
             data,
@@ -317,6 +342,8 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
             prune_fraction=float(self.prune_fraction),
             merge_trials=_count("merge_trials", self.merge_trials, minimum=0),
             n_init=n_init,
+            init_labels=init_labels,
+            init_responsibilities=init_responsibilities,
         )
         # Components by decreasing weight (the library's order), equal weights
         # (to rounding) by their means: the order then depends on the fitted
