@@ -379,9 +379,9 @@ def _batch_evaluator(
 ) -> Callable[[list[NDArray[np.float64]]], list[float]]:
     """The values of ``f`` on a batch's rows, in order: in this process, or on
     ``executor`` one task per chunk of rows (see ``Optimizer.optimize``)."""
-    if executor is None:
-        return functools.partial(_evaluate_chunk, f)
     task = functools.partial(_evaluate_chunk, f)
+    if executor is None:
+        return task
     # A Dask Client: map returns futures, gather waits for their values.
     is_client = callable(getattr(executor, "gather", None)) and callable(
         getattr(executor, "submit", None)
