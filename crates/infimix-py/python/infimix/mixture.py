@@ -304,7 +304,9 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
                 f"n_init={n_init} is the number of starts of variational inference; a Gibbs "
                 "chain starts once: use method='vi', or fit with several random_state values"
             )
-        n_components = 20 if self.n_components is None else self.n_components
+        n_components = _count(
+            "n_components", 20 if self.n_components is None else self.n_components
+        )
         max_iter = DEFAULT_MAX_ITER[self.method] if self.max_iter is None else self.max_iter
         init_labels: list[int] | None = None
         init_responsibilities: NDArray[np.float64] | None = None
@@ -312,7 +314,6 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
             init_labels = [int(k) for k in self.predict(data)]
         elif warm:
             resp = self.predict_proba(data)
-            n_components = _count("n_components", n_components)
             if resp.shape[1] > n_components:
                 raise ValueError(
                     f"warm_start: the last fit has {resp.shape[1]} components, more than "
@@ -329,7 +330,7 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
             seed=self._seed(),
             max_iter=_count("max_iter", max_iter),
             tol=float(self.tol),
-            n_components=_count("n_components", n_components),
+            n_components=n_components,
             alpha=None if alpha is None else float(alpha),
             alpha_prior=_pair("alpha_prior", self.alpha_prior),
             mean_prior=self._mean_prior(d),
