@@ -187,6 +187,10 @@ struct Fitted {
     /// Gibbs only: ln p(z, x | alpha) of the reported state, and its sweep.
     log_joint: Option<f64>,
     chosen_sweep: Option<usize>,
+    /// One row per sweep (Gibbs) or iteration (VI) of the fit kept: its
+    /// number, ln p(z, x | alpha) (Gibbs) or the ELBO (VI), and the occupied
+    /// (Gibbs) or active (VI) components, n_iter x 3 row-major.
+    trace: Vec<f64>,
     /// The prior of the fit: the fixed one, or a learned one at the
     /// hyperparameters of the reported state (Gibbs) or the final ones (VI).
     prior: NiwPrior,
@@ -196,7 +200,8 @@ struct Fitted {
 /// collapsed Gibbs sampling (`method="gibbs"`) or variational inference
 /// (`method="vi"`), with optional sample weights (multiplicities). Returns a
 /// dict: weights, means, covariances, labels, alpha, n_iter, converged,
-/// lower_bound (VI), log_joint and chosen_sweep (Gibbs), and the fit's prior.
+/// lower_bound (VI), log_joint and chosen_sweep (Gibbs), the trace (one row per
+/// sweep or iteration: number, log joint or ELBO, components) and the fit's prior.
 #[pyfunction]
 #[pyo3(signature = (
     x, sample_weight, *, method, seed, max_iter, tol, n_components,
@@ -313,6 +318,11 @@ fn fit_mixture<'py>(
                     log_joint: chosen.map(|s| s.log_joint),
                     chosen_sweep: Some(fit.chosen_sweep),
                     n_iter: fit.trace.len(),
+                    trace: fit
+                        .trace
+                        .iter()
+                        .flat_map(|s| [s.sweep as f64, s.log_joint, s.clusters as f64])
+                        .collect(),
                     mixture: fit.mixture,
                     labels: fit.labels,
                     alpha: fit.alpha,
@@ -352,6 +362,11 @@ fn fit_mixture<'py>(
                 let fit = fit_vi(niw, data, weights, &params, &mut rng)?;
                 Ok(Fitted {
                     lower_bound: fit.elbo.last().copied(),
+                    trace: fit
+                        .trace
+                        .iter()
+                        .flat_map(|s| [s.iter as f64, s.elbo, s.active as f64])
+                        .collect(),
                     mixture: fit.mixture,
                     labels: fit.labels,
                     alpha: fit.alpha,
@@ -378,6 +393,8 @@ fn fit_mixture<'py>(
     out.set_item("lower_bound", fitted.lower_bound)?;
     out.set_item("log_joint", fitted.log_joint)?;
     out.set_item("chosen_sweep", fitted.chosen_sweep)?;
+    let rows_run = fitted.trace.len() / 3;
+    out.set_item("trace", to_array2(py, fitted.trace, rows_run, 3)?)?;
     let (p, d) = (&fitted.prior, fitted.prior.dim());
     out.set_item(
         "mean_prior",

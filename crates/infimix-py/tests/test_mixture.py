@@ -245,6 +245,42 @@ def test_precisions_and_the_learned_prior(method):
     assert ratio[0] > 0 and ratio[0] == pytest.approx(ratio[1], rel=1e-9)
 
 
+@pytest.mark.parametrize("method", ["gibbs", "vi"])
+def test_weight_concentration_is_the_stick_posterior(method):
+    """Beta(1 + N_k, alpha + sum_{j > k} N_j) with N_k the weighted shares of
+    the rows: four equal blobs give N_k = 60 w each (to rounding), weights
+    scale them, and E[v_k] reproduces the order of weights_."""
+    X, _ = blobs()
+    w = np.full(len(X), 2.0)
+    m = DirichletProcessGaussianMixture(method=method, random_state=3).fit(X, sample_weight=w)
+    a, b = m.weight_concentration_
+    assert a.shape == b.shape == (m.n_components_,)
+    np.testing.assert_allclose(a - 1.0, 2.0 * 60, rtol=0.05)
+    np.testing.assert_allclose(a.sum() - m.n_components_, w.sum(), rtol=1e-9)
+    np.testing.assert_allclose(b - m.alpha_, [360.0, 240.0, 120.0, 0.0], atol=0.05 * 120)
+    assert b[-1] == pytest.approx(m.alpha_, abs=1e-6)
+
+
+@pytest.mark.parametrize("method", ["gibbs", "vi"])
+def test_verbose_prints_the_fit_and_its_trace(method, capsys):
+    X, _ = blobs(n_per=30)
+    DirichletProcessGaussianMixture(method=method, random_state=0).fit(X)
+    assert capsys.readouterr().out == ""
+    m = DirichletProcessGaussianMixture(
+        method=method, random_state=0, verbose=2, verbose_interval=5, max_iter=20
+    ).fit(X)
+    lines = capsys.readouterr().out.splitlines()
+    step = "sweep" if method == "gibbs" else "iteration"
+    traced = [ln for ln in lines if ln.startswith(f"  {step} ")]
+    assert [int(ln.split()[1].rstrip(":")) for ln in traced] == list(
+        range(5, m.n_iter_ + 1, 5)
+    )
+    assert lines[-1].startswith(f"{method}: {m.n_iter_} {step}s")
+    assert f"{m.n_components_} components" in lines[-1]
+    with pytest.raises(ValueError, match="verbose_interval=0"):
+        DirichletProcessGaussianMixture(verbose=1, verbose_interval=0).fit(X)
+
+
 def test_fits_release_the_gil():
     """Another Python thread runs while a fit runs in Rust."""
 

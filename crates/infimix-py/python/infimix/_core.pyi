@@ -49,6 +49,7 @@ class _FitResult(TypedDict):
     lower_bound: float | None
     log_joint: float | None
     chosen_sweep: int | None
+    trace: NDArray[np.float64]
     mean_prior: NDArray[np.float64]
     mean_precision_prior: float
     degrees_of_freedom_prior: float

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numbers
+import time
 import warnings
 from typing import TYPE_CHECKING, Any
 
@@ -178,6 +179,14 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
     alpha_ : float
         The concentration alpha of the reported state (Gibbs) or its
         posterior mean (VI).
+    weight_concentration_ : tuple of two ndarrays of shape (n_components_,)
+        The Beta(a_k, b_k) posterior of each stick-breaking fraction v_k, as
+        scikit-learn's for its Dirichlet-process prior, with the components in
+        the order of ``weights_``: a_k = 1 + N_k and b_k = alpha_ + sum over
+        j > k of N_j, where N_k = sum_i w_i p(k | x_i) is the component's
+        (weighted) share of the training rows under the fitted mixture (the
+        coordinate update of q(v_k) in Blei and Jordan 2006, given alpha_ and
+        these shares).
     n_features_in_ : int
         The number of features seen during fit.
     """
@@ -198,6 +207,7 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
     lower_bound_: float | None
     log_joint_: float | None
     alpha_: float
+    weight_concentration_: tuple[NDArray[np.float64], NDArray[np.float64]]
     n_features_in_: int
 
     def __init__(
@@ -221,6 +231,8 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
         merge_trials: int = 10,
         n_init: int = 1,
         warm_start: bool = False,
+        verbose: int = 0,
+        verbose_interval: int = 10,
     ) -> None:
         self.method = method
         self.n_components = n_components
@@ -240,6 +252,8 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
         self.merge_trials = merge_trials
         self.n_init = n_init
         self.warm_start = warm_start
+        self.verbose = verbose
+        self.verbose_interval = verbose_interval
 
     # -- fitting ------------------------------------------------------------
 
@@ -323,6 +337,9 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
             init_responsibilities[:, : resp.shape[1]] = resp
             n_init = 1
         alpha = self.weight_concentration_prior
+        verbose = _count("verbose", self.verbose, minimum=0)
+        verbose_interval = _count("verbose_interval", self.verbose_interval)
+        started = time.perf_counter()
         result = _core.fit_mixture(
             data,
             sample_weight,
@@ -372,12 +389,41 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
         self.lower_bound_ = result["lower_bound"]
         self.log_joint_ = result["log_joint"]
         self.alpha_ = result["alpha"]
+        self.weight_concentration_ = self._stick_posterior(data, sample_weight)
+        if verbose:
+            self._report(result["trace"], time.perf_counter() - started, verbose, verbose_interval)
         if self.converged_ is False:
             warnings.warn(
                 f"variational inference did not converge in {self.n_iter_} iterations; "
                 "raise max_iter or tol",
                 ConvergenceWarning,
             )
+
+    def _stick_posterior(
+        self, data: NDArray[np.float64], sample_weight: NDArray[np.float64] | None
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``weight_concentration_``: Beta(1 + N_k, alpha + sum_{j > k} N_j)."""
+        resp = self.predict_proba(data)
+        counts = resp.sum(axis=0) if sample_weight is None else sample_weight @ resp
+        later = counts[::-1].cumsum()[::-1] - counts
+        return 1.0 + counts, self.alpha_ + later
+
+    def _report(
+        self, trace: NDArray[np.float64], seconds: float, verbose: int, interval: int
+    ) -> None:
+        """What ``verbose`` prints: the fit's summary and, at 2, its trace."""
+        gibbs = self.method == "gibbs"
+        step, value = ("sweep", "log joint") if gibbs else ("iteration", "lower bound")
+        if verbose >= 2:
+            for number, v, k in trace:
+                if int(number) % interval == 0:
+                    print(f"  {step} {int(number)}: {value} {v:.6g}, {int(k)} components")
+        final = self.log_joint_ if gibbs else self.lower_bound_
+        status = "" if gibbs else (", converged" if self.converged_ else ", not converged")
+        print(
+            f"{self.method}: {self.n_iter_} {step}s{status}, {value} {final:.6g}, "
+            f"{self.n_components_} components, {seconds:.2f} s"
+        )
 
     def _seed(self) -> int:
         rs = self.random_state
