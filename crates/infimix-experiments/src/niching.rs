@@ -129,6 +129,11 @@ pub struct RunScore {
     pub solutions: usize,
     /// Global optima found at each accuracy level.
     pub found: Vec<usize>,
+    /// Which known global optima were found at 1e-4, in the order of the
+    /// data files (for the composition functions, of their components;
+    /// `Cec2013::known_optima_found`). Empty in checkpoints written before it.
+    #[serde(default)]
+    pub optima: Vec<bool>,
     pub seconds: f64,
 }
 
@@ -141,6 +146,9 @@ pub struct ProblemScore {
     pub success_rate: Vec<f64>,
     pub mean_evaluations: f64,
     pub mean_seconds: f64,
+    /// For each known global optimum (component order for the composition
+    /// functions), the runs that found it at 1e-4.
+    pub runs_per_optimum: Vec<usize>,
 }
 
 /// `infimix bench niching`.
@@ -233,6 +241,13 @@ pub fn run(args: &Args, reporter: &dyn Reporter) -> Result<()> {
             mean_evaluations: mine.iter().map(|s| s.evaluations as f64).sum::<f64>()
                 / mine.len() as f64,
             mean_seconds: mine.iter().map(|s| s.seconds).sum::<f64>() / mine.len() as f64,
+            runs_per_optimum: (0..mine.iter().map(|s| s.optima.len()).max().unwrap_or(0))
+                .map(|j| {
+                    mine.iter()
+                        .filter(|s| s.optima.get(j) == Some(&true))
+                        .count()
+                })
+                .collect(),
         });
     }
     let md = markdown(args, &table, wall);
@@ -426,6 +441,7 @@ fn score_run(
         evaluations: session.evaluations(),
         solutions: points.len(),
         found: p.optima_found(&points)?,
+        optima: p.known_optima_found(&points, 1e-4)?,
         seconds: t.elapsed().as_secs_f64(),
     })
 }
@@ -484,6 +500,22 @@ Command: `{}`.\n",
         "Mean peak ratio at epsilon = 1e-4: **{mean_1e4:.3}**; over all five levels: {all_levels:.3} ({} problems).\n",
         table.len()
     );
+    let composed: Vec<&ProblemScore> = table
+        .iter()
+        .filter(|t| t.problem >= 11 && !t.runs_per_optimum.is_empty())
+        .collect();
+    if !composed.is_empty() {
+        let _ = writeln!(
+            md,
+            "Runs that found each component's optimum at 1e-4 (the composition functions; components in the order of the data files, `../shared/cec2013/SPEC.md`):\n"
+        );
+        let _ = writeln!(md, "| problem | runs per component |\n|---|---|");
+        for t in composed {
+            let counts: Vec<String> = t.runs_per_optimum.iter().map(|c| c.to_string()).collect();
+            let _ = writeln!(md, "| {} | {} |", t.problem, counts.join(", "));
+        }
+        let _ = writeln!(md);
+    }
     let _ = writeln!(
         md,
         "Published mean peak ratios at epsilon = 1e-4 over the 20 problems:\n"

@@ -292,7 +292,7 @@ impl AlgorithmParams {
         }];
         match self {
             AlgorithmParams::DpReps(p) => {
-                let e = explore_u128(p, d);
+                let e = largest_explore_u128(p, d);
                 let pop = population_u128(p.population, d);
                 parts.push(batch(
                     format!("an exploration batch of {e} points"),
@@ -358,6 +358,12 @@ fn explore_u128(p: &DpRepsParams, d: usize) -> u128 {
         Some(n) => n as u128,
         None => (d as u128).saturating_mul(100).max(200),
     }
+}
+
+/// The largest exploration batch of `dp-reps`, the first doubled `doublings`
+/// times (what memory must hold; the budget need only hold the first).
+fn largest_explore_u128(p: &DpRepsParams, d: usize) -> u128 {
+    explore_u128(p, d).saturating_mul(1u128 << p.doublings(d).min(127))
 }
 
 /// The batch `K lambda` of `hireps` and `ladips`.

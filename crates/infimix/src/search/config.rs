@@ -548,7 +548,7 @@ mod tests {
         assert_eq!(p.epsilon, 0.7);
         assert_eq!(p.exploration.samples, Some(400));
         // The preset's own values stay where the table says nothing.
-        assert_eq!(p.exploration.stop_after_empty, 8);
+        assert_eq!(p.exploration.stop_after_empty, Some(8));
         // A variant of an enum replaces the default one.
         let c = spec(json!({"algorithm": {"mixture": {"concentration": {"fixed": 2.0}}}}))
             .unwrap()

@@ -118,7 +118,7 @@ pub fn names() -> String {
 /// assert_eq!(hireps.to_string(), "hireps:4");
 /// // A preset is a value of its algorithm's hyperparameters.
 /// let AlgorithmParams::DpReps(hd) = "dp-reps-hd".parse()? else { unreachable!() };
-/// assert_eq!(hd.exploration.stop_after_empty, 8);
+/// assert_eq!(hd.exploration.stop_after_empty, Some(8));
 /// let algorithm = hireps.build(Bounds::cube(3, 0.0, 1.0)?, 42)?;
 /// assert_eq!(algorithm.name(), "hireps");
 /// # Ok::<(), infimix::Error>(())

@@ -245,7 +245,7 @@ fn hill_valley_tests_stop_at_the_first_reference_in_the_same_basin() {
     let reward = |x: &Vec<f64>| -(x[0] - 0.2).powi(2) - (x[1] + 0.1).powi(2);
     let params = DpRepsParams {
         exploration: ExplorationParams {
-            stop_after_empty: 0,
+            stop_after_empty: Some(0),
             ..Default::default()
         },
         ..DpRepsParams::default()

@@ -425,6 +425,30 @@ impl Cec2013 {
             .collect()
     }
 
+    /// Which of the known global optima ([`Problem::known_optima`], in the
+    /// order of the data files: for the composition functions, the order of
+    /// their components) the solution set `points` found at accuracy
+    /// `epsilon`: a point within the niche radius of the optimum whose fitness
+    /// is within `epsilon` of `f*`. Empty when the optima are not known. (The
+    /// official count, [`Self::count_global_optima`], does not say which; this
+    /// attributes each found optimum, as the per-component analyses of the
+    /// composition functions need.)
+    pub fn known_optima_found(&self, points: &[Vec<f64>], epsilon: f64) -> Result<Vec<bool>> {
+        let solutions = self.scored(points)?;
+        let r2 = self.niche_radius() * self.niche_radius();
+        Ok(self
+            .optima
+            .iter()
+            .flatten()
+            .map(|o| {
+                solutions.iter().any(|(x, f)| {
+                    self.f_star() - f <= epsilon
+                        && x.iter().zip(o).map(|(a, b)| (a - b) * (a - b)).sum::<f64>() <= r2
+                })
+            })
+            .collect())
+    }
+
     /// The points with their fitness, checked for this problem's dimension.
     fn scored(&self, points: &[Vec<f64>]) -> Result<Vec<(Vec<f64>, f64)>> {
         for (i, x) in points.iter().enumerate() {
@@ -531,6 +555,29 @@ mod tests {
         0.0,
         -38.0,
     ];
+
+    /// Each known optimum is attributed to the points near it: a point on it
+    /// finds it, one beyond the niche radius or below the accuracy does not,
+    /// and the count agrees with the official one.
+    #[test]
+    fn known_optima_found_names_which_optima_a_solution_set_holds() {
+        let prob = Cec2013::from_data_dir(4, None).unwrap(); // Himmelblau, 4 optima
+        let optima = prob.known_optima().unwrap();
+        let r = prob.niche_radius();
+        let mut far = optima[2].clone();
+        far[0] += 1.5 * r;
+        let points = vec![optima[0].clone(), optima[3].clone(), far];
+        let found = prob.known_optima_found(&points, 1e-4).unwrap();
+        assert_eq!(found, [true, false, false, true]);
+        let counted = prob.count_global_optima(&points, 1e-4).unwrap();
+        assert_eq!(found.iter().filter(|f| **f).count(), counted);
+        // A point within the radius but below f* - epsilon is not a find.
+        let mut near = optima[1].clone();
+        near[1] += 0.5 * r;
+        assert!(prob.f_star() - prob.evaluate(&near) > 1e-4);
+        assert_eq!(prob.known_optima_found(&[near], 1e-4).unwrap(), [false; 4]);
+        assert!(prob.known_optima_found(&[vec![0.0; 3]], 1e-4).is_err());
+    }
 
     #[test]
     fn table_is_consistent() {

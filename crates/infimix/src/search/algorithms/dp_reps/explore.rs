@@ -98,12 +98,11 @@ impl DpReps {
     ) -> usize {
         let d = self.bounds.dim();
         // Each exploration that found nothing new doubles the next one (up to
-        // 2^explore_doublings times the base size), so that smaller basins are
-        // sampled densely enough to be seen.
-        let n = self.params.explore_size(d)
-            << self
-                .empty_explorations
-                .min(self.params.exploration.doublings);
+        // 2^doublings times the base size), so that smaller basins are sampled
+        // densely enough to be seen. The size check of the run
+        // (`crate::sizes`) has refused a largest batch that does not fit.
+        let doublings = self.empty_explorations.min(self.params.doublings(d));
+        let n = self.params.explore_size(d) << doublings.min(usize::BITS as usize - 1);
         let centres = self.neighbour_centres();
         let around = if centres.is_empty() {
             0

@@ -54,7 +54,9 @@ mod params;
 mod saved;
 mod subpolicy;
 
-pub use params::{DpRepsParams, ExplorationParams, MixtureParams, RetirementParams};
+pub use params::{
+    DpRepsParams, ExplorationParams, HIGH_DIMENSIONAL, MixtureParams, RetirementParams,
+};
 pub use saved::DpRepsSaved;
 
 use crate::error::{Result, check_finite};
@@ -546,8 +548,7 @@ impl AskTell for DpReps {
         };
         let rounds = self
             .params
-            .exploration
-            .stop_after_empty
+            .stop_after_empty(self.bounds.dim())
             .saturating_mul(period);
         if rounds > 0 && self.empty_explorations >= rounds {
             vec![StopReason::Converged]
@@ -623,13 +624,18 @@ mod tests {
         (a, None)
     }
 
-    /// Six empty rounds stop a run, but once a basin is modelled (6 dimensions
-    /// and more) and the rounds alternate between novelty and reward, six of
-    /// each: twelve.
+    /// `stop_after_empty` empty rounds stop a run (16 in 6 dimensions), but
+    /// once a basin is modelled and the rounds alternate between novelty and
+    /// reward, that many of each: 32.
     #[test]
     fn the_stop_waits_for_empty_rounds_of_each_ranking() {
         let d = 6;
         let bounds = Bounds::cube(d, -1.0, 1.0).unwrap();
+        let k = DpRepsParams::default().stop_after_empty(d);
+        assert_eq!(
+            (DpRepsParams::default().stop_after_empty(d - 1), k),
+            (6, 16)
+        );
         let mut a = DpReps::new(
             DpRepsParams::default().validate(d).unwrap(),
             bounds.clone(),
@@ -637,7 +643,7 @@ mod tests {
         )
         .unwrap();
         let stops = |a: &DpReps| !a.stop_reasons().is_empty();
-        a.empty_explorations = 6;
+        a.empty_explorations = k;
         assert!(stops(&a));
         let mut cov = vec![0.0; d * d];
         for j in 0..d {
@@ -649,9 +655,9 @@ mod tests {
             shape: GaussianSearch::new(vec![0.0; d], cov, bounds, 0).unwrap(),
         });
         assert!(!stops(&a));
-        a.empty_explorations = 11;
+        a.empty_explorations = 2 * k - 1;
         assert!(!stops(&a));
-        a.empty_explorations = 12;
+        a.empty_explorations = 2 * k;
         assert!(stops(&a));
     }
 
@@ -702,7 +708,7 @@ mod tests {
     fn the_default_stop_comes_after_an_exploration_of_the_largest_size() {
         let bounds = Bounds::new(vec![-1.0], vec![1.0]).unwrap();
         let params = DpRepsParams::default();
-        let largest = params.explore_size(1) << params.exploration.doublings;
+        let largest = params.explore_size(1) << params.doublings(1);
         let mut a = DpReps::new(params.validate(1).unwrap(), bounds, 0).unwrap();
         let mut sizes = Vec::new();
         while a.stop_reasons().is_empty() && a.evaluations() < 100_000 {
@@ -720,6 +726,42 @@ mod tests {
         }
         assert_eq!(a.stop_reasons(), vec![StopReason::Converged], "{sizes:?}");
         assert_eq!(sizes.last(), Some(&largest), "{sizes:?}");
+        assert_eq!(a.solutions().len(), 1);
+    }
+
+    /// From [`HIGH_DIMENSIONAL`] dimensions on, an empty exploration
+    /// does not double the next (a larger uniform batch only samples the
+    /// found basins more densely there), and the run still stops by itself
+    /// once the rounds of each ranking have found nothing.
+    #[test]
+    fn in_high_dimension_explorations_keep_their_size_and_the_run_stops() {
+        let d = HIGH_DIMENSIONAL;
+        let bounds = Bounds::cube(d, -1.0, 1.0).unwrap();
+        let params = DpRepsParams::default();
+        assert_eq!((params.doublings(d - 1), params.doublings(d)), (5, 0));
+        let base = params.explore_size(d);
+        let mut a = DpReps::new(params.validate(d).unwrap(), bounds, 0).unwrap();
+        let mut sizes = Vec::new();
+        while a.stop_reasons().is_empty() && a.evaluations() < 400_000 {
+            let xs = a.ask().unwrap();
+            let batch = a.pending.as_ref().unwrap();
+            sizes.extend(
+                batch
+                    .groups
+                    .iter()
+                    .filter(|(g, _, _)| *g == Group::Explore)
+                    .map(|&(_, _, len)| len),
+            );
+            let r: Vec<f64> = xs
+                .iter()
+                .map(|x| -x.iter().map(|v| (v - 0.3).powi(2)).sum::<f64>())
+                .collect();
+            a.tell(&r).unwrap();
+        }
+        assert_eq!(a.stop_reasons(), vec![StopReason::Converged], "{sizes:?}");
+        // The first round and at least the empty ones of the stop.
+        assert!(sizes.len() > params.stop_after_empty(d), "{sizes:?}");
+        assert!(sizes.iter().all(|&n| n == base), "{sizes:?}");
         assert_eq!(a.solutions().len(), 1);
     }
 

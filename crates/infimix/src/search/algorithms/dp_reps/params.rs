@@ -10,6 +10,14 @@ use crate::search::params::{
 };
 use serde::{Deserialize, Serialize};
 
+/// The dimension from which `dp-reps`'s defaults are those of high
+/// dimension: a population of 10 (d + 3) that learns its shape over batches,
+/// explorations ranked by novelty every other empty round, and explorations
+/// that do not double (docs/algorithm.md, section 3). Below it a uniform
+/// exploration sample lands in small basins often enough for larger batches to
+/// find them; from it on, uniform samples are never near an optimum.
+pub const HIGH_DIMENSIONAL: usize = 6;
+
 /// Hyperparameters of [`super::DpReps`]; every one has a default.
 ///
 /// # Example
@@ -130,12 +138,24 @@ pub struct ExplorationParams {
     /// Default 3 (at 1/4, 1/2 and 3/4, as Maree et al. 2018 test).
     pub hill_valley_probes: usize,
     /// An exploration batch that finds nothing new doubles the next, at most
-    /// this many times. Default 5.
-    pub doublings: usize,
+    /// this many times. Default 5 below [`HIGH_DIMENSIONAL`] dimensions and 0
+    /// from there on: in 10 and 20 dimensions a uniform sample is never near an
+    /// optimum (on CEC 2013 problem 20 the median distance from a uniform
+    /// sample to each of the 8 optima is 17 to 19, and a sub-policy must start
+    /// within about 8 of an optimum to climb into it), so a larger batch only
+    /// samples the widest found basins more densely; the doubled batches took
+    /// three quarters of the budget of problem 20 (seed 0: 314 000 of 400 000
+    /// evaluations) and their anchors were all rejected. Batches of the base
+    /// size give the same budget to more rounds, each with its probation and
+    /// its turn of the novelty. Full budget, seeds 0-5, global optima found of
+    /// 48: problem 19 (10-D) 26 -> 35 and problem 20 (20-D) 13 -> 23, problem
+    /// 18 24 -> 24 (docs/cec2013.md).
+    pub doublings: Option<usize>,
     /// Report [`crate::search::ask_tell::StopReason::Converged`] after this many
     /// exploration batches in a row that found no new mode, of each ranking
     /// (once rounds alternate between novelty and reward, this times
-    /// `novelty_period`); 0 never stops. Default 6, `doublings + 1`: the run stops only when a batch of the
+    /// `novelty_period`); 0 never stops. Default 6, `doublings + 1`, below
+    /// [`HIGH_DIMENSIONAL`] dimensions, and 16 from there on (below). Below, the run stops only when a batch of the
     /// largest size, 2^doublings times the first, has found nothing after every
     /// smaller one did, since a basin too small for one batch size is often hit
     /// by a batch twice the size. At 3 (the default until issue 23) the run
@@ -147,10 +167,15 @@ pub struct ExplorationParams {
     /// 9 and 10 still stop early (docs/cec2013.md). (Waiting after the
     /// last new solution as long as it took to find it, a doubling rule, left
     /// P11 at 0.817 on top of 3, and on top of 6 changed no peak ratio and cost
-    /// evaluations.) A
-    /// driver may ignore the stop and spend its whole budget, as the CEC 2013
-    /// protocol does.
-    pub stop_after_empty: usize,
+    /// evaluations.) From [`HIGH_DIMENSIONAL`] dimensions on the rounds keep
+    /// their base size (`doublings`), and a late find can follow a long run of
+    /// empty rounds: on CEC 2013 problems 19 and 20 (10-D, 20-D), seeds 0-3, up
+    /// to 25 empty rounds in a row came before a round found something, and
+    /// with 6 of each ranking (12 in all) the runs stopped short: peak ratio
+    /// over seeds 0-9 0.537 and 0.362 at the stop against 0.700 and 0.475 with
+    /// the whole budget (docs/cec2013.md). A driver may ignore the stop and
+    /// spend its whole budget, as the CEC 2013 protocol does.
+    pub stop_after_empty: Option<usize>,
     /// The fraction of each exploration batch drawn around the good archived
     /// solutions instead of uniformly, once at least 2 d of them are archived (a
     /// landscape tiled by many basins): around a solution at distance r from its
@@ -279,12 +304,12 @@ impl Default for ExplorationParams {
             anchors: 8,
             hill_valley_references: 3,
             hill_valley_probes: 3,
-            doublings: 5,
-            stop_after_empty: 6,
+            doublings: None,
+            stop_after_empty: None,
             neighbour_fraction: 0.5,
             difference_fraction: 0.5,
             difference_jitter: 0.05,
-            novelty_from_dim: Some(6),
+            novelty_from_dim: Some(HIGH_DIMENSIONAL),
             novelty_period: 2,
         }
     }
@@ -303,15 +328,17 @@ impl Default for RetirementParams {
 impl DpRepsParams {
     /// The preset `dp-reps-hd`, for 10 to 50 parameters: up to 8 empty
     /// explorations in a row before the run stops (instead of 6), each at most
-    /// twice the base size (instead of 32 times), so that a run goes on
-    /// exploring where each exploration is expensive and basins are many
-    /// (docs/robot-skills.md: with it, all four ways past two obstacles in 20
-    /// parameters).
+    /// twice the base size, so that a run goes on exploring where each
+    /// exploration is expensive and basins are many (docs/robot-skills.md:
+    /// with it, all four ways past two obstacles in 20 parameters, before the
+    /// defaults did so too). The defaults now keep the base size from
+    /// [`HIGH_DIMENSIONAL`] dimensions on (32 times below); the preset keeps
+    /// its values, so that run files that name it run as before.
     pub fn high_dimensional() -> Self {
         DpRepsParams {
             exploration: ExplorationParams {
-                stop_after_empty: 8,
-                doublings: 1,
+                stop_after_empty: Some(8),
+                doublings: Some(1),
                 ..ExplorationParams::default()
             },
             ..DpRepsParams::default()
@@ -327,7 +354,9 @@ impl DpRepsParams {
     /// The default population for dimension `d`, `max(20, (d + 3) min(2 d,
     /// 10))` (see `population`).
     pub fn default_population(d: usize) -> usize {
-        d.saturating_add(3).saturating_mul(2 * d.min(5)).max(20)
+        d.saturating_add(3)
+            .saturating_mul(2 * d.min(HIGH_DIMENSIONAL - 1))
+            .max(20)
     }
 
     /// Whether exploration in dimension `d` is ranked by novelty
@@ -348,6 +377,24 @@ impl DpRepsParams {
     /// 3))`, at most 1 (see `learn_shape` in `subpolicy.rs`).
     pub fn shape_rate(&self, d: usize) -> f64 {
         (self.population(d) as f64 / RepsParams::default_population(d) as f64).min(1.0)
+    }
+
+    /// How many times an empty exploration doubles the next in dimension `d`
+    /// (`exploration.doublings`; default 5 below [`HIGH_DIMENSIONAL`]
+    /// dimensions, 0 from there on).
+    pub fn doublings(&self, d: usize) -> usize {
+        self.exploration
+            .doublings
+            .unwrap_or(if d >= HIGH_DIMENSIONAL { 0 } else { 5 })
+    }
+
+    /// Empty exploration rounds of each ranking before the run stops, in
+    /// dimension `d` (`exploration.stop_after_empty`; default 6 below
+    /// [`HIGH_DIMENSIONAL`] dimensions, 16 from there on).
+    pub fn stop_after_empty(&self, d: usize) -> usize {
+        self.exploration
+            .stop_after_empty
+            .unwrap_or(if d >= HIGH_DIMENSIONAL { 16 } else { 6 })
     }
 
     /// Size of an exploration batch for dimension `d`.
