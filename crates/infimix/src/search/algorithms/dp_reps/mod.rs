@@ -701,17 +701,11 @@ mod tests {
         assert!(sd > 0.01 && sd < 0.04, "{sd}");
     }
 
-    /// With the defaults, a run on one quadratic top stops only after an
-    /// exploration of the largest size (2^doublings times the first) found
-    /// nothing: smaller ones miss the small basins (issue 23).
-    #[test]
-    fn the_default_stop_comes_after_an_exploration_of_the_largest_size() {
-        let bounds = Bounds::new(vec![-1.0], vec![1.0]).unwrap();
-        let params = DpRepsParams::default();
-        let largest = params.explore_size(1) << params.doublings(1);
-        let mut a = DpReps::new(params.validate(1).unwrap(), bounds, 0).unwrap();
+    /// Runs `a` on the quadratic top at (0.3, ..., 0.3) until it stops or has
+    /// spent `budget`, and returns the size of each exploration batch it drew.
+    fn exploration_sizes(a: &mut DpReps, budget: usize) -> Vec<usize> {
         let mut sizes = Vec::new();
-        while a.stop_reasons().is_empty() && a.evaluations() < 100_000 {
+        while a.stop_reasons().is_empty() && a.evaluations() < budget {
             let xs = a.ask().unwrap();
             let batch = a.pending.as_ref().unwrap();
             sizes.extend(
@@ -721,9 +715,25 @@ mod tests {
                     .filter(|(g, _, _)| *g == Group::Explore)
                     .map(|&(_, _, len)| len),
             );
-            let r: Vec<f64> = xs.iter().map(|x| -(x[0] - 0.3).powi(2)).collect();
+            let r: Vec<f64> = xs
+                .iter()
+                .map(|x| -x.iter().map(|v| (v - 0.3).powi(2)).sum::<f64>())
+                .collect();
             a.tell(&r).unwrap();
         }
+        sizes
+    }
+
+    /// With the defaults, a run on one quadratic top stops only after an
+    /// exploration of the largest size (2^doublings times the first) found
+    /// nothing: smaller ones miss the small basins (issue 23).
+    #[test]
+    fn the_default_stop_comes_after_an_exploration_of_the_largest_size() {
+        let bounds = Bounds::new(vec![-1.0], vec![1.0]).unwrap();
+        let params = DpRepsParams::default();
+        let largest = params.explore_size(1) << params.doublings(1);
+        let mut a = DpReps::new(params.validate(1).unwrap(), bounds, 0).unwrap();
+        let sizes = exploration_sizes(&mut a, 100_000);
         assert_eq!(a.stop_reasons(), vec![StopReason::Converged], "{sizes:?}");
         assert_eq!(sizes.last(), Some(&largest), "{sizes:?}");
         assert_eq!(a.solutions().len(), 1);
@@ -741,23 +751,7 @@ mod tests {
         assert_eq!((params.doublings(d - 1), params.doublings(d)), (5, 0));
         let base = params.explore_size(d);
         let mut a = DpReps::new(params.validate(d).unwrap(), bounds, 0).unwrap();
-        let mut sizes = Vec::new();
-        while a.stop_reasons().is_empty() && a.evaluations() < 400_000 {
-            let xs = a.ask().unwrap();
-            let batch = a.pending.as_ref().unwrap();
-            sizes.extend(
-                batch
-                    .groups
-                    .iter()
-                    .filter(|(g, _, _)| *g == Group::Explore)
-                    .map(|&(_, _, len)| len),
-            );
-            let r: Vec<f64> = xs
-                .iter()
-                .map(|x| -x.iter().map(|v| (v - 0.3).powi(2)).sum::<f64>())
-                .collect();
-            a.tell(&r).unwrap();
-        }
+        let sizes = exploration_sizes(&mut a, 400_000);
         assert_eq!(a.stop_reasons(), vec![StopReason::Converged], "{sizes:?}");
         // The first round and at least the empty ones of the stop.
         assert!(sizes.len() > params.stop_after_empty(d), "{sizes:?}");
