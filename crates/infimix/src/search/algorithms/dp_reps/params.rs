@@ -149,7 +149,7 @@ pub struct ExplorationParams {
     /// size give the same budget to more rounds, each with its probation and
     /// its turn of the novelty. Full budget, seeds 0-5, global optima found of
     /// 48: problem 19 (10-D) 26 -> 35 and problem 20 (20-D) 13 -> 23, problem
-    /// 18 24 -> 24 (docs/cec2013.md).
+    /// 18 24 -> 24 (docs/algorithm.md; 30 runs in docs/cec2013.md).
     pub doublings: Option<usize>,
     /// Report [`crate::search::ask_tell::StopReason::Converged`] after this many
     /// exploration batches in a row that found no new mode, of each ranking
