@@ -435,13 +435,14 @@ fn score_run(
     let session = drive(a, p, options, &mut Unobserved)
         .with_context(|| format!("{} on cec2013:{}", params.name(), p.problem()))?;
     let points: Vec<Vec<f64>> = session.solutions().into_iter().map(|s| s.x).collect();
+    let (found, optima) = p.run_score(&points, 1e-4)?;
     Ok(RunScore {
         problem: p.problem(),
         run: run_index,
         evaluations: session.evaluations(),
         solutions: points.len(),
-        found: p.optima_found(&points)?,
-        optima: p.known_optima_found(&points, 1e-4)?,
+        found,
+        optima,
         seconds: t.elapsed().as_secs_f64(),
     })
 }

@@ -419,10 +419,7 @@ impl Cec2013 {
     /// estimate of it).
     pub fn optima_found(&self, points: &[Vec<f64>]) -> Result<Vec<usize>> {
         let solutions = self.scored(points)?;
-        crate::metrics::niching::ACCURACY_LEVELS
-            .iter()
-            .map(|&eps| self.count_scored(&solutions, eps))
-            .collect()
+        self.counts_scored(&solutions)
     }
 
     /// Which of the known global optima ([`Problem::known_optima`], in the
@@ -435,18 +432,37 @@ impl Cec2013 {
     /// composition functions need.)
     pub fn known_optima_found(&self, points: &[Vec<f64>], epsilon: f64) -> Result<Vec<bool>> {
         let solutions = self.scored(points)?;
+        Ok(self.known_scored(&solutions, epsilon))
+    }
+
+    /// [`Self::optima_found`] and [`Self::known_optima_found`] at `epsilon`
+    /// together, from one evaluation of each point (the score of a benchmark run).
+    pub fn run_score(&self, points: &[Vec<f64>], epsilon: f64) -> Result<(Vec<usize>, Vec<bool>)> {
+        let solutions = self.scored(points)?;
+        Ok((
+            self.counts_scored(&solutions)?,
+            self.known_scored(&solutions, epsilon),
+        ))
+    }
+
+    fn counts_scored(&self, solutions: &[(Vec<f64>, f64)]) -> Result<Vec<usize>> {
+        crate::metrics::niching::ACCURACY_LEVELS
+            .iter()
+            .map(|&eps| self.count_scored(solutions, eps))
+            .collect()
+    }
+
+    fn known_scored(&self, solutions: &[(Vec<f64>, f64)], epsilon: f64) -> Vec<bool> {
         let r2 = self.niche_radius() * self.niche_radius();
-        Ok(self
-            .optima
+        self.optima
             .iter()
             .flatten()
             .map(|o| {
-                solutions.iter().any(|(x, f)| {
-                    self.f_star() - f <= epsilon
-                        && x.iter().zip(o).map(|(a, b)| (a - b) * (a - b)).sum::<f64>() <= r2
-                })
+                solutions
+                    .iter()
+                    .any(|(x, f)| self.f_star() - f <= epsilon && crate::dpmm::sq_dist(x, o) <= r2)
             })
-            .collect())
+            .collect()
     }
 
     /// The points with their fitness, checked for this problem's dimension.
@@ -571,6 +587,15 @@ mod tests {
         assert_eq!(found, [true, false, false, true]);
         let counted = prob.count_global_optima(&points, 1e-4).unwrap();
         assert_eq!(found.iter().filter(|f| **f).count(), counted);
+        // The benchmark's one-pass score is the two scores.
+        let (levels, optima_of_run) = prob.run_score(&points, 1e-4).unwrap();
+        assert_eq!(levels, prob.optima_found(&points).unwrap());
+        assert_eq!(
+            levels[3], 2,
+            "1e-4 is the fourth accuracy level: {levels:?}"
+        );
+        assert_eq!(optima_of_run, found);
+        assert!(prob.run_score(&[vec![0.0; 3]], 1e-4).is_err());
         // A point within the radius but below f* - epsilon is not a find.
         let mut near = optima[1].clone();
         near[1] += 0.5 * r;
