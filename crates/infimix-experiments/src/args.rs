@@ -22,6 +22,25 @@ pub struct SamplerArgs {
     /// every sweep (the thesis has none).
     #[arg(long)]
     pub no_split_merge: bool,
+
+    /// Gibbs sampler: which split-merge moves. `plain`: Jain and Neal's, uniform
+    /// pairs of points and the launch by the nearer anchor. `targeted`: besides,
+    /// a greedy launch, half of the proposals splits from within a cluster, and 5
+    /// reallocations per sweep (the points of two clusters re-split between them);
+    /// they mix better but cost more per sweep in high dimension
+    /// (docs/clustering.md).
+    #[arg(long, value_enum, default_value_t = Moves::Plain, conflicts_with = "no_split_merge")]
+    pub moves: Moves,
+}
+
+/// Which split-merge moves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Moves {
+    /// Jain and Neal's moves (`SplitMergeParams::default`).
+    Plain,
+    /// With the greedy launch, within-cluster splits and reallocations
+    /// (`SplitMergeParams::targeted`).
+    Targeted,
 }
 
 /// Which Gibbs sampler.
@@ -42,10 +61,10 @@ impl SamplerArgs {
                 SamplerVariant::Collapsed => Variant::Collapsed,
                 SamplerVariant::Uncollapsed => Variant::Uncollapsed,
             },
-            split_merge: if self.no_split_merge {
-                SplitMergeParams::disabled()
-            } else {
-                SplitMergeParams::default()
+            split_merge: match (self.no_split_merge, self.moves) {
+                (true, _) => SplitMergeParams::disabled(),
+                (false, Moves::Plain) => SplitMergeParams::default(),
+                (false, Moves::Targeted) => SplitMergeParams::targeted(),
             },
             ..GibbsParams::default()
         }

@@ -634,6 +634,49 @@ fn uncollapsed_sampler_without_split_merge() {
     assert_eq!(m["settings"]["gibbs"]["split_merge"]["enabled"], false);
 }
 
+/// `--moves targeted` runs the targeted split-merge moves (the model file records
+/// them) and finds the three clusters of the test data as the plain moves do;
+/// with `--no-split-merge` it is refused, naming both flags.
+#[test]
+fn targeted_moves_are_recorded_and_conflict_with_no_split_merge() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = write_points(dir.path(), "data.csv", false);
+    let labels = dir.path().join("labels.csv");
+    let model = dir.path().join("model.json");
+    infimix()
+        .args(["cluster", "--sweeps", "10", "--moves", "targeted"])
+        .arg("--input")
+        .arg(&input)
+        .arg("--labels")
+        .arg(&labels)
+        .arg("--model")
+        .arg(&model)
+        .assert()
+        .success();
+    let found = read_labels(&labels);
+    assert_eq!(found.iter().max(), Some(&2), "{found:?}");
+    let m: serde_json::Value = serde_json::from_str(&fs::read_to_string(&model).unwrap()).unwrap();
+    let moves = &m["settings"]["gibbs"]["split_merge"];
+    assert_eq!(moves["reallocations_per_sweep"], 5, "{moves}");
+    assert_eq!(moves["within_cluster"], 0.5, "{moves}");
+    assert_eq!(moves["launch_greedy_scans"], 4, "{moves}");
+    let out = infimix()
+        .args(["cluster", "--moves", "targeted", "--no-split-merge"])
+        .arg("--input")
+        .arg(&input)
+        .arg("--labels")
+        .arg(dir.path().join("other.csv"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--moves") && err.contains("--no-split-merge"),
+        "{err}"
+    );
+    assert!(!dir.path().join("other.csv").exists());
+}
+
 /// Weights that sum to 1 (relative weights) get a warning that says what to
 /// pass, and `--relative-weights` rescales them: the three clusters come back.
 #[test]

@@ -15,7 +15,7 @@
 //! numbers); one stream per task, so results do not depend on the number of
 //! threads.
 
-use crate::args::{PriorKind, SamplerArgs, SamplerVariant, concentration, parse_gamma};
+use crate::args::{Moves, PriorKind, SamplerArgs, SamplerVariant, concentration, parse_gamma};
 use crate::{Checkpoint, Reporter, at_least_one, create_out, run_resumable};
 use anyhow::{Context as _, Result, bail};
 pub use data::Problem;
@@ -267,6 +267,9 @@ fn command_line(problem: Problem, args: &Args) -> String {
     }
     if args.sampler.no_split_merge {
         s.push_str(" --no-split-merge");
+    }
+    if args.sampler.moves == Moves::Targeted {
+        s.push_str(" --moves targeted");
     }
     s
 }

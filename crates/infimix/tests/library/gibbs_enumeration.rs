@@ -176,6 +176,8 @@ fn params(split_merge: bool, variant: Variant) -> GibbsParams {
                 enabled: true,
                 proposals_per_sweep: 1,
                 intermediate_scans: 2,
+                reallocations_per_sweep: 2,
+                ..SplitMergeParams::targeted()
             }
         } else {
             SplitMergeParams::disabled()
@@ -239,15 +241,22 @@ fn collapsed_gibbs_with_split_merge_weighted() {
     assert!(t < THRESHOLD, "tv {t}");
 }
 
+/// Jain and Neal's moves as the defaults make them (uniform pairs, no greedy
+/// launch, no reallocations); the other split-merge tests run the targeted moves.
+fn plain_moves() -> GibbsParams {
+    GibbsParams {
+        split_merge: SplitMergeParams {
+            proposals_per_sweep: 1,
+            intermediate_scans: 2,
+            ..SplitMergeParams::default()
+        },
+        ..params(true, Variant::Collapsed)
+    }
+}
+
 #[test]
 fn split_merge_alone_unweighted() {
-    let t = check(
-        None,
-        params(true, Variant::Collapsed),
-        Moves::SplitMergeOnly,
-        120_000,
-        4,
-    );
+    let t = check(None, plain_moves(), Moves::SplitMergeOnly, 120_000, 4);
     assert!(t < THRESHOLD, "tv {t}");
 }
 
@@ -260,6 +269,62 @@ fn split_merge_alone_weighted() {
         120_000,
         5,
     );
+    assert!(t < THRESHOLD, "tv {t}");
+}
+
+#[test]
+fn plain_split_merge_alone_weighted() {
+    let t = check(
+        Some(&WEIGHTS),
+        plain_moves(),
+        Moves::SplitMergeOnly,
+        120_000,
+        13,
+    );
+    assert!(t < THRESHOLD, "tv {t}");
+}
+
+/// Reallocations alone keep the number of clusters, so from a two-cluster start
+/// the chain must visit the two-cluster partitions as the posterior restricted to
+/// them (renormalised). With weights, so that the Gamma(W) terms count.
+#[test]
+fn reallocations_alone_sample_the_two_cluster_posterior() {
+    let (prior, data) = setup_1d();
+    let exact = exact_posterior(&prior, &data, &WEIGHTS, ALPHA, false);
+    let clusters = |z: &Vec<usize>| z.iter().max().map_or(0, |m| m + 1);
+    let total: f64 = exact
+        .iter()
+        .filter(|(z, _)| clusters(z) == 2)
+        .map(|(_, p)| p)
+        .sum();
+    let restricted: HashMap<Vec<usize>, f64> = exact
+        .into_iter()
+        .filter(|(z, _)| clusters(z) == 2)
+        .map(|(z, p)| (z, p / total))
+        .collect();
+    let params = GibbsParams {
+        concentration: Concentration::Fixed(ALPHA),
+        split_merge: SplitMergeParams {
+            enabled: true,
+            proposals_per_sweep: 0,
+            intermediate_scans: 2,
+            reallocations_per_sweep: 1,
+            ..SplitMergeParams::targeted()
+        },
+        ..GibbsParams::default()
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(12);
+    let start = Init::Labels(vec![0, 0, 1, 1, 0]);
+    let mut s = GibbsSampler::new(prior, &data, Some(&WEIGHTS), params, &start, &mut rng).unwrap();
+    let steps = 120_000;
+    let mut freq: HashMap<Vec<usize>, f64> = HashMap::new();
+    for t in 0..steps + steps / 20 {
+        s.split_merge_step(&mut rng).unwrap();
+        if t >= steps / 20 {
+            *freq.entry(canonical(&s.labels())).or_insert(0.0) += 1.0 / steps as f64;
+        }
+    }
+    let t = tv(&restricted, &freq);
     assert!(t < THRESHOLD, "tv {t}");
 }
 

@@ -8,10 +8,11 @@ use anyhow::{Result, bail};
 use clap::{Parser, ValueEnum};
 use infimix::dist::mvnormal::MvNormal;
 use infimix::dist::wishart::InverseWishart;
-use infimix::dpmm::gibbs::{GibbsParams, GibbsSampler, Init};
+use infimix::dpmm::gibbs::{GibbsParams, GibbsSampler, Init, SplitMergeParams};
 use infimix::dpmm::vi::{ViParams, ViState};
 use infimix::metrics::clustering::nmi;
 use infimix::niw::NiwHyperprior;
+use infimix_experiments::args::Moves;
 use nalgebra::DMatrix;
 use rand::SeedableRng;
 use rand::rngs::ChaCha8Rng;
@@ -68,6 +69,10 @@ pub struct Args {
     /// Turn split-merge moves off (Gibbs).
     #[arg(long)]
     pub no_split_merge: bool,
+    /// Which split-merge moves (Gibbs): `plain` or `targeted`, as for `infimix
+    /// cluster --moves`.
+    #[arg(long, value_enum, default_value_t = Moves::Plain, conflicts_with = "no_split_merge")]
+    pub moves: Moves,
     /// Also write the generated data to this CSV file (no header; one point per
     /// row, d coordinates in 17 significant digits then the true label), so that
     /// another library can be timed on exactly the same points.
@@ -182,6 +187,9 @@ pub fn run(_ctx: &Context, args: Args) -> Result<()> {
         Ok(match args.method {
             Method::Gibbs => {
                 let mut params = GibbsParams::default();
+                if args.moves == Moves::Targeted {
+                    params.split_merge = SplitMergeParams::targeted();
+                }
                 if args.no_split_merge {
                     params.split_merge.enabled = false;
                 }

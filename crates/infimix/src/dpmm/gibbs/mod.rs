@@ -59,6 +59,19 @@
 //!   where q(original split) is the probability that the restricted scan from the
 //!   launch state would have produced the current two clusters.
 //!
+//! Three additions, off by default and on in [`SplitMergeParams::targeted`]
+//! (docs/clustering.md has their figures): the launch may end with greedy
+//! restricted scans (each member to its more probable side; deterministic, so
+//! still a function of i, j and S); the second anchor may be drawn from the first
+//! one's cluster with probability W, which makes the pair's probability
+//! P(i, j | z) = (1 / n) [W 1{z_i = z_j} / (n_c - 1) + (1 - W) / (n - 1)] depend on
+//! the state, so the split's ratio gains ln P(i, j | split) - ln P(i, j | merged)
+//! and the merge's loses it; and *reallocations*: for i and j in different
+//! clusters A and B, one more restricted scan from the launch state proposes a
+//! new split (A', B') of A u B, accepted with
+//! min(1, [Gamma(W_A') Gamma(W_B') m(A') m(B') q(A, B)] / [Gamma(W_A) Gamma(W_B) m(A) m(B) q(A', B')]),
+//! reversible because both states build the same launch.
+//!
 //! The weighted Chinese-restaurant terms are those of the joint above:
 //! ln p(z) = K ln alpha + sum_k ln Gamma(W_k) + const. Well-separated clusters
 //! split or merge in one move instead of through a long chain of unlikely

@@ -132,6 +132,10 @@ impl GibbsParams {
 }
 
 /// Settings of the split-merge moves.
+///
+/// The defaults are Jain and Neal's moves (uniform pairs, the launch by the
+/// nearer anchor); [`SplitMergeParams::targeted`] adds the greedy launch, split
+/// proposals from within a cluster and reallocations.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SplitMergeParams {
@@ -141,6 +145,28 @@ pub struct SplitMergeParams {
     pub proposals_per_sweep: usize,
     /// Restricted Gibbs scans that build the launch state (Jain and Neal's t).
     pub intermediate_scans: usize,
+    /// Greedy restricted scans that end the launch, before the intermediate
+    /// scans: each member in turn to its more probable side. They bring the
+    /// launch near a local mode of the two-cluster split (between two
+    /// overlapping Gaussians, near the line between them rather than halfway
+    /// between the anchors); deterministic, so the moves stay reversible.
+    /// A file written before this setting existed reads as 0.
+    #[serde(default)]
+    pub launch_greedy_scans: usize,
+    /// Probability that a proposal draws its second anchor from the first
+    /// anchor's cluster (a split), instead of from all points; in [0, 1).
+    /// Uniform pairs (0) propose a split about once in K proposals. The pair's
+    /// probability enters the acceptance ratio. A file written before this
+    /// setting existed reads as 0.
+    #[serde(default)]
+    pub within_cluster: f64,
+    /// Reallocation proposals after each sweep's split-merge proposals: two
+    /// points of different clusters, and the points of both clusters re-split
+    /// between them by the restricted scans (the move that shifts many points
+    /// between two overlapping clusters at once). A file written before this
+    /// setting existed reads as 0.
+    #[serde(default)]
+    pub reallocations_per_sweep: usize,
 }
 
 impl Default for SplitMergeParams {
@@ -149,6 +175,9 @@ impl Default for SplitMergeParams {
             enabled: true,
             proposals_per_sweep: 5,
             intermediate_scans: 3,
+            launch_greedy_scans: 0,
+            within_cluster: 0.0,
+            reallocations_per_sweep: 0,
         }
     }
 }
@@ -162,12 +191,34 @@ impl SplitMergeParams {
         }
     }
 
+    /// The default moves with the three additions on: 4 greedy launch scans,
+    /// half of the proposals split proposals from within a cluster, 5
+    /// reallocations per sweep. They mix better (a higher log joint reached in
+    /// 100 sweeps) but cost more per sweep in high dimension, and with the
+    /// learned prior the better-mixed chain is not the better clustering on
+    /// every data set: the figures are in docs/clustering.md ("Split-merge
+    /// moves that mix"), with why they are not the default.
+    pub fn targeted() -> Self {
+        SplitMergeParams {
+            launch_greedy_scans: 4,
+            within_cluster: 0.5,
+            reallocations_per_sweep: 5,
+            ..Self::default()
+        }
+    }
+
     /// Checks the settings.
     pub fn validate(&self) -> Result<()> {
-        if self.enabled && self.proposals_per_sweep == 0 {
+        if self.enabled && self.proposals_per_sweep == 0 && self.reallocations_per_sweep == 0 {
             return Err(Error::param(
-                "split-merge is enabled with 0 proposals per sweep; give at least 1 or disable it",
+                "split-merge is enabled with 0 proposals and 0 reallocations per sweep; give at least 1 or disable it",
             ));
+        }
+        if !(0.0..1.0).contains(&self.within_cluster) {
+            return Err(Error::param(format!(
+                "split-merge within_cluster is {}; it is a probability below 1 (at 1 no merge would ever be proposed): give a value in [0, 1)",
+                self.within_cluster
+            )));
         }
         Ok(())
     }

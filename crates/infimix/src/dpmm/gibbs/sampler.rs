@@ -328,6 +328,25 @@ impl GibbsSampler {
         new
     }
 
+    /// Re-splits the points of slots `a` and `b` between them: each point of
+    /// `sides` goes to `a` when its flag is set, else to `b`, and the slots' caches
+    /// are swapped with the caller's caches of the two new parts (it gets back
+    /// buffers of the right size).
+    fn reassign_pair(
+        &mut self,
+        a: usize,
+        b: usize,
+        sides: impl IntoIterator<Item = (usize, bool)>,
+        cache_a: &mut ClusterCache,
+        cache_b: &mut ClusterCache,
+    ) {
+        for (k, to_a) in sides {
+            self.labels[k] = if to_a { a } else { b };
+        }
+        std::mem::swap(&mut self.slots[a], cache_a);
+        std::mem::swap(&mut self.slots[b], cache_b);
+    }
+
     /// Merges slot `from` into slot `into`: the points `moved` (every point of
     /// `from`) join `into`'s cache in the order given, then `from` is closed.
     fn absorb_slot(&mut self, into: usize, from: usize, moved: impl IntoIterator<Item = usize>) {

@@ -35,6 +35,12 @@ pub struct SplitMergeStats {
     pub merges_proposed: usize,
     /// Merge proposals accepted.
     pub merges_accepted: usize,
+    /// Reallocation proposals made (pairs of different clusters).
+    #[serde(default)]
+    pub reallocations_proposed: usize,
+    /// Reallocation proposals accepted.
+    #[serde(default)]
+    pub reallocations_accepted: usize,
 }
 
 /// The split-merge moves' own state: the scratch of one proposal, kept by the
@@ -59,6 +65,9 @@ impl SplitMerge {
         for _ in 0..s.params().split_merge.proposals_per_sweep {
             propose_one(s, r, rng, &mut stats);
         }
+        for _ in 0..s.params().split_merge.reallocations_per_sweep {
+            reallocate_one(s, r, rng, &mut stats);
+        }
         stats
     }
 }
@@ -75,6 +84,11 @@ struct Restricted {
     original: Vec<bool>,
     stats_a: WeightedStats,
     stats_b: WeightedStats,
+    /// The launch state of a reallocation, kept while the forced scan computes
+    /// q(current split) from it.
+    launch_a: ClusterCache,
+    launch_b: ClusterCache,
+    launch_in_a: Vec<bool>,
     diff: Vec<f64>,
     work: Vec<f64>,
     psi_work: Vec<f64>,
@@ -91,6 +105,9 @@ impl Restricted {
             original: Vec::new(),
             stats_a: WeightedStats::new(d),
             stats_b: WeightedStats::new(d),
+            launch_a: ClusterCache::empty(prior),
+            launch_b: ClusterCache::empty(prior),
+            launch_in_a: Vec::new(),
             diff: vec![0.0; d],
             work: vec![0.0; d],
             psi_work: vec![0.0; d * d],
@@ -114,8 +131,19 @@ fn merged_from<'a>(
         .chain(once(j))
 }
 
-/// One restricted Gibbs scan over the members. With `forced`, each member is put
-/// on its given side instead of sampled. Returns ln q of the choices made
+/// How a restricted scan chooses each member's side.
+#[derive(Clone, Copy)]
+enum Side<'a> {
+    /// Drawn from its restricted conditional (a Gibbs scan).
+    Sampled,
+    /// The more probable side (ties to A): a deterministic scan, for the launch.
+    Greedy,
+    /// The side given, member by member (for q of a given split).
+    Forced(&'a [bool]),
+}
+
+/// One restricted scan over the members, each member's side chosen as `side`
+/// says. Returns ln q of the choices made under the restricted Gibbs conditionals
 /// (0 unless `want_q`).
 ///
 /// A member's own side without it enters through
@@ -124,7 +152,7 @@ fn merged_from<'a>(
 fn restricted_scan<R: Rng + ?Sized>(
     s: &GibbsSampler,
     r: &mut Restricted,
-    forced: Option<&[bool]>,
+    side: Side<'_>,
     want_q: bool,
     rng: &mut R,
 ) -> f64 {
@@ -163,9 +191,10 @@ fn restricted_scan<R: Rng + ?Sized>(
         } else {
             e / (1.0 + e)
         };
-        let to_a = match forced {
-            Some(f) => f[m],
-            None => rng.random::<f64>() < p_a,
+        let to_a = match side {
+            Side::Forced(f) => f[m],
+            Side::Greedy => p_a >= 0.5,
+            Side::Sampled => rng.random::<f64>() < p_a,
         };
         if want_q {
             // ln p(more likely side) = -ln(1 + e), the other side -|delta| - ln(1 + e).
@@ -201,7 +230,7 @@ fn restricted_scan<R: Rng + ?Sized>(
 /// and the merge that undoes it build the same launch state, and only the final
 /// restricted scan's probability q enters the acceptance ratio. A launch near a
 /// sensible split needs fewer intermediate scans to propose one.
-fn launch(s: &GibbsSampler, i: usize, j: usize, r: &mut Restricted) {
+fn launch<R: Rng + ?Sized>(s: &GibbsSampler, i: usize, j: usize, r: &mut Restricted, rng: &mut R) {
     let (prior, weights) = (s.centred_prior(), s.weights());
     let (xi, xj) = (s.point(i), s.point(j));
     r.stats_a.clear();
@@ -239,6 +268,68 @@ fn launch(s: &GibbsSampler, i: usize, j: usize, r: &mut Restricted) {
             }
         }
     }
+    for _ in 0..s.params().split_merge.launch_greedy_scans {
+        // Greedy scans draw nothing: the launch stays a function of i, j and S.
+        restricted_scan(s, r, Side::Greedy, false, rng);
+    }
+}
+
+/// The two anchors of a split-merge proposal: i uniform among the active points,
+/// then, with probability W = `within_cluster`, j uniform among the other points of i's
+/// cluster (a split proposal; none when i is alone), else j uniform among all
+/// other points. Random pairs alone make a split only about once in K proposals,
+/// too seldom for the clusters that need one. The probability of the pair,
+///
+/// ```text
+/// P(i, j | z) = (1 / n) [W 1{z_i = z_j} / (n_c - 1) + (1 - W) / (n - 1)],
+/// ```
+///
+/// depends on the state, so it enters the acceptance ratio
+/// ([`ln_selection_ratio`]); it is symmetric in i and j. With W = 0 nothing more
+/// is drawn than for a uniform pair.
+fn select_pair<R: Rng + ?Sized>(
+    s: &GibbsSampler,
+    r: &mut Restricted,
+    rng: &mut R,
+) -> Option<(usize, usize)> {
+    let active = s.active_points();
+    let np = active.len();
+    let ia = rng.random_range(0..np);
+    let i = active[ia];
+    let within = s.params().split_merge.within_cluster;
+    if within > 0.0 && rng.random::<f64>() < within {
+        let ci = s.slot_of(i);
+        r.members.clear();
+        r.members.extend(
+            active
+                .iter()
+                .copied()
+                .filter(|&k| k != i && s.slot_of(k) == ci),
+        );
+        if r.members.is_empty() {
+            return None;
+        }
+        Some((i, r.members[rng.random_range(0..r.members.len())]))
+    } else {
+        let mut ib = rng.random_range(0..np - 1);
+        if ib >= ia {
+            ib += 1;
+        }
+        Some((i, active[ib]))
+    }
+}
+
+/// ln P(i, j | split state) - ln P(i, j | merged state) for anchors whose merged
+/// cluster has `n_c` of the `n` active points and the within-cluster probability
+/// W (`select_pair`): ln[(1 - W) / (n - 1)] - ln[W / (n_c - 1) + (1 - W) / (n - 1)];
+/// exactly 0 for W = 0.
+fn ln_selection_ratio(within: f64, n_c: usize, n: usize) -> f64 {
+    if within == 0.0 {
+        return 0.0;
+    }
+    let (n_c, n) = ((n_c - 1) as f64, (n - 1) as f64);
+    let apart = (1.0 - within) / n;
+    apart.ln() - (within / n_c + apart).ln()
 }
 
 fn propose_one<R: Rng + ?Sized>(
@@ -251,13 +342,15 @@ fn propose_one<R: Rng + ?Sized>(
     if np < 2 {
         return;
     }
-    let ia = rng.random_range(0..np);
-    let mut ib = rng.random_range(0..np - 1);
-    if ib >= ia {
-        ib += 1;
-    }
-    let (i, j) = (s.active_points()[ia], s.active_points()[ib]);
+    let Some((i, j)) = select_pair(s, r, rng) else {
+        return;
+    };
     let (ci, cj) = (s.slot_of(i), s.slot_of(j));
+    // ln P(select i, j | split state) - ln P(select i, j | merged state), with the
+    // merged cluster's point count (see `select_pair`): the split's acceptance
+    // ratio gains it, the merge's loses it.
+    let n_c = s.cluster(ci).count + if ci == cj { 0 } else { s.cluster(cj).count };
+    let ln_select = ln_selection_ratio(s.params().split_merge.within_cluster, n_c, np);
     let ln_alpha = s.alpha().ln();
     // A merge is accepted when ln u < bound + ln q(original split), where bound is
     // the ratio of the joint densities and ln q <= 0. Drawing u first and rejecting
@@ -273,7 +366,9 @@ fn propose_one<R: Rng + ?Sized>(
         let (a, b, prior) = (s.cluster(ci), s.cluster(cj), s.centred_prior());
         let union = a.log_marginal_of_union(b, prior, &mut r.psi_work);
         let bound = union.map(|lm_union| {
-            -ln_alpha + ln_gamma(a.weight + b.weight) - ln_gamma(a.weight) - ln_gamma(b.weight)
+            -ln_alpha - ln_select + ln_gamma(a.weight + b.weight)
+                - ln_gamma(a.weight)
+                - ln_gamma(b.weight)
                 + lm_union
                 - a.log_marginal(prior)
                 - b.log_marginal(prior)
@@ -295,16 +390,16 @@ fn propose_one<R: Rng + ?Sized>(
     );
     // Launch state: i in A, j in B, each other member with the nearer of x_i and
     // x_j, then intermediate scans.
-    launch(s, i, j, r);
+    launch(s, i, j, r, rng);
     for _ in 0..s.params().split_merge.intermediate_scans {
-        restricted_scan(s, r, None, false, rng);
+        restricted_scan(s, r, Side::Sampled, false, rng);
     }
     match merge_test {
         None => {
             stats.splits_proposed += 1;
-            let log_q = restricted_scan(s, r, None, true, rng);
+            let log_q = restricted_scan(s, r, Side::Sampled, true, rng);
             let (whole, prior) = (s.cluster(ci), s.centred_prior());
-            let log_ratio = ln_alpha + ln_gamma(r.a.weight) + ln_gamma(r.b.weight)
+            let log_ratio = ln_alpha + ln_select + ln_gamma(r.a.weight) + ln_gamma(r.b.weight)
                 - ln_gamma(whole.weight)
                 + r.a.log_marginal(prior)
                 + r.b.log_marginal(prior)
@@ -328,7 +423,7 @@ fn propose_one<R: Rng + ?Sized>(
             let mut original = std::mem::take(&mut r.original);
             original.clear();
             original.extend(r.members.iter().map(|&k| s.slot_of(k) == ci));
-            let log_q = restricted_scan(s, r, Some(&original), true, rng);
+            let log_q = restricted_scan(s, r, Side::Forced(&original), true, rng);
             r.original = original;
             let (a, b, prior) = (s.cluster(ci), s.cluster(cj), s.centred_prior());
             // The bound from the posteriors when it exists; otherwise (rounding made
@@ -339,7 +434,9 @@ fn propose_one<R: Rng + ?Sized>(
                 for k in merged_from(&r.members, &r.original, j) {
                     merged.add(s.point(k), s.weights()[k], diff, work);
                 }
-                -ln_alpha + ln_gamma(merged.weight) - ln_gamma(a.weight) - ln_gamma(b.weight)
+                -ln_alpha - ln_select + ln_gamma(merged.weight)
+                    - ln_gamma(a.weight)
+                    - ln_gamma(b.weight)
                     + merged.log_marginal(prior)
                     - a.log_marginal(prior)
                     - b.log_marginal(prior)
@@ -350,6 +447,86 @@ fn propose_one<R: Rng + ?Sized>(
                 s.absorb_slot(ci, cj, merged_from(&r.members, &r.original, j));
             }
         }
+    }
+}
+
+/// One reallocation proposal: two points i and j of different clusters A and B
+/// (drawn as for a split-merge proposal; a pair from one cluster proposes
+/// nothing), the launch state of A u B and the intermediate scans as for a merge,
+/// then one more restricted scan proposes a new split (A', B') of the same points,
+/// i in A' and j in B'. The number of clusters stays, so alpha cancels:
+///
+/// ```text
+/// ln r = ln Gamma(W_A') + ln Gamma(W_B') + ln m(A') + ln m(B')
+///      - ln Gamma(W_A) - ln Gamma(W_B) - ln m(A) - ln m(B)
+///      + ln q(A, B) - ln q(A', B'),
+/// ```
+///
+/// q(.) the final scan's probability of a split from the launch state. The move
+/// is reversible for the reason the merge is (Jain and Neal 2004, section 3): the
+/// launch state depends only on i, j and A u B, the same in both states, so the
+/// reverse move, reallocating (A', B') with the same anchors, proposes (A, B) with
+/// probability q(A, B) from the same launch distribution. Where a split-merge
+/// proposal can only join two clusters or cut one, this moves the points between
+/// two overlapping clusters at once: the repair that a partition cut along the
+/// wrong line needs, and that single-point moves make only through states of
+/// lower density.
+fn reallocate_one<R: Rng + ?Sized>(
+    s: &mut GibbsSampler,
+    r: &mut Restricted,
+    rng: &mut R,
+    stats: &mut SplitMergeStats,
+) {
+    let np = s.active_points().len();
+    if np < 2 {
+        return;
+    }
+    let ia = rng.random_range(0..np);
+    let mut ib = rng.random_range(0..np - 1);
+    if ib >= ia {
+        ib += 1;
+    }
+    let (i, j) = (s.active_points()[ia], s.active_points()[ib]);
+    let (ci, cj) = (s.slot_of(i), s.slot_of(j));
+    if ci == cj {
+        return;
+    }
+    stats.reallocations_proposed += 1;
+    r.members.clear();
+    r.members.extend(
+        s.active_points()
+            .iter()
+            .copied()
+            .filter(|&k| k != i && k != j && (s.slot_of(k) == ci || s.slot_of(k) == cj)),
+    );
+    launch(s, i, j, r, rng);
+    for _ in 0..s.params().split_merge.intermediate_scans {
+        restricted_scan(s, r, Side::Sampled, false, rng);
+    }
+    // q(current split) by a forced scan from a copy of the launch state, then the
+    // proposal by a sampled scan from the launch state itself.
+    r.launch_a.clone_from(&r.a);
+    r.launch_b.clone_from(&r.b);
+    r.launch_in_a.clone_from(&r.in_a);
+    let mut original = std::mem::take(&mut r.original);
+    original.clear();
+    original.extend(r.members.iter().map(|&k| s.slot_of(k) == ci));
+    let log_q_current = restricted_scan(s, r, Side::Forced(&original), true, rng);
+    r.original = original;
+    std::mem::swap(&mut r.a, &mut r.launch_a);
+    std::mem::swap(&mut r.b, &mut r.launch_b);
+    std::mem::swap(&mut r.in_a, &mut r.launch_in_a);
+    let log_q_proposed = restricted_scan(s, r, Side::Sampled, true, rng);
+    let (a, b, prior) = (s.cluster(ci), s.cluster(cj), s.centred_prior());
+    let ln_joint = |c: &ClusterCache| ln_gamma(c.weight) + c.log_marginal(prior);
+    let log_ratio = ln_joint(&r.a) + ln_joint(&r.b) - ln_joint(a) - ln_joint(b) + log_q_current
+        - log_q_proposed;
+    if accept(log_ratio, rng) {
+        stats.reallocations_accepted += 1;
+        let sides = once((i, true))
+            .chain(once((j, false)))
+            .chain(r.members.iter().copied().zip(r.in_a.iter().copied()));
+        s.reassign_pair(ci, cj, sides, &mut r.a, &mut r.b);
     }
 }
 
