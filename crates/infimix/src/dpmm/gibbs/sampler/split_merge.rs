@@ -311,11 +311,37 @@ fn select_pair<R: Rng + ?Sized>(
         }
         Some((i, r.members[rng.random_range(0..r.members.len())]))
     } else {
-        let mut ib = rng.random_range(0..np - 1);
-        if ib >= ia {
-            ib += 1;
-        }
-        Some((i, active[ib]))
+        Some((i, active[other_than(ia, np, rng)]))
+    }
+}
+
+/// An index drawn uniformly from 0..n without `ia`.
+fn other_than<R: Rng + ?Sized>(ia: usize, n: usize, rng: &mut R) -> usize {
+    let ib = rng.random_range(0..n - 1);
+    if ib >= ia { ib + 1 } else { ib }
+}
+
+/// The members S of a proposal for the anchors (i, c_i) and (j, c_j) (the other
+/// points of their clusters, in order), the launch state (i in A, j in B, each
+/// member with the nearer anchor, then the greedy scans) and the intermediate
+/// restricted scans, as split, merge and reallocation proposals all start.
+fn prepare<R: Rng + ?Sized>(
+    s: &GibbsSampler,
+    (i, ci): (usize, usize),
+    (j, cj): (usize, usize),
+    r: &mut Restricted,
+    rng: &mut R,
+) {
+    r.members.clear();
+    r.members.extend(
+        s.active_points()
+            .iter()
+            .copied()
+            .filter(|&k| k != i && k != j && (s.slot_of(k) == ci || s.slot_of(k) == cj)),
+    );
+    launch(s, i, j, r, rng);
+    for _ in 0..s.params().split_merge.intermediate_scans {
+        restricted_scan(s, r, Side::Sampled, false, rng);
     }
 }
 
@@ -381,19 +407,7 @@ fn propose_one<R: Rng + ?Sized>(
         }
         Some((ln_u, bound))
     };
-    r.members.clear();
-    r.members.extend(
-        s.active_points()
-            .iter()
-            .copied()
-            .filter(|&k| k != i && k != j && (s.slot_of(k) == ci || s.slot_of(k) == cj)),
-    );
-    // Launch state: i in A, j in B, each other member with the nearer of x_i and
-    // x_j, then intermediate scans.
-    launch(s, i, j, r, rng);
-    for _ in 0..s.params().split_merge.intermediate_scans {
-        restricted_scan(s, r, Side::Sampled, false, rng);
-    }
+    prepare(s, (i, ci), (j, cj), r, rng);
     match merge_test {
         None => {
             stats.splits_proposed += 1;
@@ -482,27 +496,16 @@ fn reallocate_one<R: Rng + ?Sized>(
         return;
     }
     let ia = rng.random_range(0..np);
-    let mut ib = rng.random_range(0..np - 1);
-    if ib >= ia {
-        ib += 1;
-    }
-    let (i, j) = (s.active_points()[ia], s.active_points()[ib]);
+    let (i, j) = (
+        s.active_points()[ia],
+        s.active_points()[other_than(ia, np, rng)],
+    );
     let (ci, cj) = (s.slot_of(i), s.slot_of(j));
     if ci == cj {
         return;
     }
     stats.reallocations_proposed += 1;
-    r.members.clear();
-    r.members.extend(
-        s.active_points()
-            .iter()
-            .copied()
-            .filter(|&k| k != i && k != j && (s.slot_of(k) == ci || s.slot_of(k) == cj)),
-    );
-    launch(s, i, j, r, rng);
-    for _ in 0..s.params().split_merge.intermediate_scans {
-        restricted_scan(s, r, Side::Sampled, false, rng);
-    }
+    prepare(s, (i, ci), (j, cj), r, rng);
     // q(current split) by a forced scan from a copy of the launch state, then the
     // proposal by a sampled scan from the launch state itself.
     r.launch_a.clone_from(&r.a);
