@@ -41,6 +41,25 @@ fn write_points(dir: &Path, name: &str, header: bool) -> PathBuf {
     path
 }
 
+/// `infimix cluster FLAGS --input INPUT --labels LABELS --model MODEL`.
+fn cluster_to(input: &Path, labels: &Path, model: &Path, flags: &[&str]) -> Command {
+    let mut cmd = infimix();
+    cmd.arg("cluster")
+        .args(flags)
+        .arg("--input")
+        .arg(input)
+        .arg("--labels")
+        .arg(labels)
+        .arg("--model")
+        .arg(model);
+    cmd
+}
+
+/// The model file written by `cluster --model`.
+fn read_model(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&fs::read_to_string(path).unwrap()).unwrap()
+}
+
 fn read_labels(path: &Path) -> Vec<usize> {
     fs::read_to_string(path)
         .unwrap()
@@ -83,7 +102,7 @@ fn cluster_writes_labels_model_and_plot() {
     assert_ne!(l[1], l[2]);
     assert_ne!(l[0], l[2]);
 
-    let m: serde_json::Value = serde_json::from_str(&fs::read_to_string(&model).unwrap()).unwrap();
+    let m = read_model(&model);
     assert_eq!(m["n"], 30);
     assert_eq!(m["d"], 2);
     assert_eq!(m["settings"]["method"], "gibbs");
@@ -137,8 +156,7 @@ fn header_is_detected() {
             .arg(&model)
             .assert()
             .success();
-        let m: serde_json::Value =
-            serde_json::from_str(&fs::read_to_string(&model).unwrap()).unwrap();
+        let m = read_model(&model);
         (read_labels(&labels), m)
     };
     let (a, ma) = run(&plain, "plain");
@@ -271,16 +289,8 @@ fn same_seed_same_output() {
     let run = |tag: &str, seed: &str, method: &str| {
         let labels = dir.path().join(format!("{tag}.csv"));
         let model = dir.path().join(format!("{tag}.json"));
-        let out = infimix()
-            .args([
-                "cluster", "--sweeps", "10", "--method", method, "--seed", seed,
-            ])
-            .arg("--input")
-            .arg(&input)
-            .arg("--labels")
-            .arg(&labels)
-            .arg("--model")
-            .arg(&model)
+        let flags = ["--sweeps", "10", "--method", method, "--seed", seed];
+        let out = cluster_to(&input, &labels, &model, &flags)
             .output()
             .unwrap();
         common::assert_success(&out);
@@ -319,8 +329,7 @@ fn weights_and_thesis_prior_and_vi() {
             .unwrap();
         common::assert_success(&out);
         assert_eq!(read_labels(&labels).len(), 30);
-        let m: serde_json::Value =
-            serde_json::from_str(&fs::read_to_string(&model).unwrap()).unwrap();
+        let m = read_model(&model);
         assert_eq!(m["settings"]["method"], method);
         assert_eq!(m["settings"]["prior"]["kind"], "thesis");
         assert_eq!(m["settings"]["prior"]["kappa_0"], 4.5);
@@ -611,25 +620,18 @@ fn uncollapsed_sampler_without_split_merge() {
     let input = write_points(dir.path(), "data.csv", false);
     let labels = dir.path().join("labels.csv");
     let model = dir.path().join("model.json");
-    infimix()
-        .args([
-            "cluster",
-            "--sweeps",
-            "10",
-            "--sampler",
-            "uncollapsed",
-            "--no-split-merge",
-        ])
-        .arg("--input")
-        .arg(&input)
-        .arg("--labels")
-        .arg(&labels)
-        .arg("--model")
-        .arg(&model)
+    let flags = [
+        "--sweeps",
+        "10",
+        "--sampler",
+        "uncollapsed",
+        "--no-split-merge",
+    ];
+    cluster_to(&input, &labels, &model, &flags)
         .assert()
         .success();
     assert_eq!(read_labels(&labels).len(), 30);
-    let m: serde_json::Value = serde_json::from_str(&fs::read_to_string(&model).unwrap()).unwrap();
+    let m = read_model(&model);
     assert_eq!(m["settings"]["gibbs"]["variant"], "uncollapsed");
     assert_eq!(m["settings"]["gibbs"]["split_merge"]["enabled"], false);
 }
@@ -643,38 +645,37 @@ fn targeted_moves_are_recorded_and_conflict_with_no_split_merge() {
     let input = write_points(dir.path(), "data.csv", false);
     let labels = dir.path().join("labels.csv");
     let model = dir.path().join("model.json");
-    infimix()
-        .args(["cluster", "--sweeps", "10", "--moves", "targeted"])
-        .arg("--input")
-        .arg(&input)
-        .arg("--labels")
-        .arg(&labels)
-        .arg("--model")
-        .arg(&model)
-        .assert()
-        .success();
+    cluster_to(
+        &input,
+        &labels,
+        &model,
+        &["--sweeps", "10", "--moves", "targeted"],
+    )
+    .assert()
+    .success();
     let found = read_labels(&labels);
     assert_eq!(found.iter().max(), Some(&2), "{found:?}");
-    let m: serde_json::Value = serde_json::from_str(&fs::read_to_string(&model).unwrap()).unwrap();
+    let m = read_model(&model);
     let moves = &m["settings"]["gibbs"]["split_merge"];
     assert_eq!(moves["reallocations_per_sweep"], 5, "{moves}");
     assert_eq!(moves["within_cluster"], 0.5, "{moves}");
     assert_eq!(moves["launch_greedy_scans"], 4, "{moves}");
-    let out = infimix()
-        .args(["cluster", "--moves", "targeted", "--no-split-merge"])
-        .arg("--input")
-        .arg(&input)
-        .arg("--labels")
-        .arg(dir.path().join("other.csv"))
-        .output()
-        .unwrap();
+    let (other, other_model) = (dir.path().join("other.csv"), dir.path().join("other.json"));
+    let out = cluster_to(
+        &input,
+        &other,
+        &other_model,
+        &["--moves", "targeted", "--no-split-merge"],
+    )
+    .output()
+    .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(
         err.contains("--moves") && err.contains("--no-split-merge"),
         "{err}"
     );
-    assert!(!dir.path().join("other.csv").exists());
+    assert!(!other.exists() && !other_model.exists());
 }
 
 /// Weights that sum to 1 (relative weights) get a warning that says what to
