@@ -52,12 +52,14 @@ def oracle_labels(x, z, means, covs):
     return lp.argmax(1)
 
 
-def infimix_labels(binary, method, x, workdir):
-    """`infimix cluster --method METHOD` with its defaults on the points."""
+def infimix_labels(binary, method, x, workdir, moves="plain"):
+    """`infimix cluster --method METHOD` with its defaults on the points (for Gibbs,
+    with the split-merge moves `--moves MOVES`; `plain` is the default)."""
     points, labels = os.path.join(workdir, "x.csv"), os.path.join(workdir, "labels.txt")
     np.savetxt(points, x, delimiter=",")
     subprocess.run(
-        [binary, "cluster", "--method", method, "--input", points, "--labels", labels, "--quiet"],
+        [binary, "cluster", "--method", method, "--input", points, "--labels", labels, "--quiet"]
+        + (["--moves", moves] if method == "gibbs" else []),
         check=True,
         capture_output=True,
     )
@@ -70,6 +72,7 @@ def main():
     ap.add_argument("--spread", type=float, default=10.0, help="standard deviation of the means (10 for d = 2, 0.8 for d = 8)")
     ap.add_argument("--draws", type=int, default=8)
     ap.add_argument("--infimix", default="target/release/infimix", help="the infimix binary")
+    ap.add_argument("--moves", default="plain", choices=["plain", "targeted"], help="Gibbs split-merge moves (infimix cluster --moves)")
     a = ap.parse_args()
     if not os.access(a.infimix, os.X_OK):
         sys.exit(f"{a.infimix} is not an executable: build it (cargo build --release -p infimix-cli) or pass --infimix")
@@ -82,7 +85,7 @@ def main():
             x, z, means, covs = draw(r, a.d, a.spread)
             row = {"oracle": nmi(z, oracle_labels(x, z, means, covs))}
             for m in ("gibbs", "vi"):
-                row[m] = nmi(z, infimix_labels(a.infimix, m, x, work))
+                row[m] = nmi(z, infimix_labels(a.infimix, m, x, work, a.moves))
             bgmm = BayesianGaussianMixture(
                 n_components=20, weight_concentration_prior_type="dirichlet_process", random_state=0, max_iter=500
             ).fit(x)
