@@ -5,7 +5,8 @@
 #   crates/infimix-py/run-tests.sh            # venv in $INFIMIX_PY_VENV (default: a temporary one)
 #
 # The crate is outside the Cargo workspace (see its Cargo.toml), so it has its
-# own Cargo.lock and target/. Cargo runs without --locked here: when the library
+# own Cargo.lock; it builds into target/infimix-py at the checkout's root (its
+# .cargo/config.toml). Cargo runs without --locked here: when the library
 # gains a dependency, the crate's Cargo.lock gains it too (its other pins stay),
 # instead of this step failing until someone refreshes it. mypy checks the
 # installed package, the tests and examples/python against the package's types,
