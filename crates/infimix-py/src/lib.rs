@@ -226,7 +226,7 @@ fn fit_mixture<'py>(
     covariance_prior: Option<PyReadonlyArray2<'py, f64>>,
     degrees_of_freedom_prior: Option<f64>,
     sampler: &str,
-    split_merge: bool,
+    split_merge: &str,
     estimate: &str,
     prune_fraction: f64,
     merge_trials: usize,
@@ -271,6 +271,16 @@ fn fit_mixture<'py>(
             )));
         }
     };
+    let split_merge = match split_merge {
+        "plain" => SplitMergeParams::default(),
+        "targeted" => SplitMergeParams::targeted(),
+        "none" => SplitMergeParams::disabled(),
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "split_merge = '{other}'; choose True or 'plain', 'targeted', or False"
+            )));
+        }
+    };
     let estimate = match estimate {
         "max_joint" => Estimate::MaxJoint,
         "last" => Estimate::Last,
@@ -291,11 +301,7 @@ fn fit_mixture<'py>(
             let params = GibbsParams {
                 concentration,
                 variant,
-                split_merge: if split_merge {
-                    SplitMergeParams::default()
-                } else {
-                    SplitMergeParams::disabled()
-                },
+                split_merge,
                 ..GibbsParams::default()
             };
             guarded(py, || {

@@ -314,6 +314,18 @@ def test_fits_release_the_gil():
     assert count > 0.1 * rate * elapsed, (count, rate, elapsed)
 
 
+def test_split_merge_choices_differ_and_bad_ones_say_what_to_pass():
+    X, _ = blobs(n_per=25, seed=4)
+    alphas = {
+        str(choice): DirichletProcessGaussianMixture(random_state=11, split_merge=choice).fit(X).alpha_
+        for choice in (True, "plain", "targeted", False)
+    }
+    assert alphas["True"] == alphas["plain"]
+    assert len({alphas["plain"], alphas["targeted"], alphas["False"]}) == 3, alphas
+    with pytest.raises(ValueError, match="split_merge='smart'; choose True or 'plain'"):
+        DirichletProcessGaussianMixture(split_merge="smart").fit(X)
+
+
 def test_fitted_estimator_pickles():
     X, _ = blobs(n_per=20)
     m = DirichletProcessGaussianMixture(random_state=0).fit(X)
@@ -321,11 +333,20 @@ def test_fitted_estimator_pickles():
     np.testing.assert_array_equal(back.predict_proba(X), m.predict_proba(X))
 
 
-@pytest.mark.parametrize("method", ["gibbs", "vi"])
-def test_same_result_as_the_command_line(method, tmp_path):
-    """The estimator with default settings and random_state=s is the Rust
-    library's fit with seed s: `infimix cluster --seed s` gives the same labels
-    and the same components."""
+@pytest.mark.parametrize(
+    "method, flags, settings",
+    [
+        ("gibbs", [], {}),
+        ("vi", [], {}),
+        ("gibbs", ["--moves", "targeted"], {"split_merge": "targeted"}),
+        ("gibbs", ["--no-split-merge"], {"split_merge": False}),
+    ],
+)
+def test_same_result_as_the_command_line(method, flags, settings, tmp_path):
+    """The estimator with random_state=s is the Rust library's fit with seed s:
+    `infimix cluster --seed s` with the same settings gives the same labels, the
+    same components and the same concentration (a draw of the chain's chosen
+    state, which differs between the split-merge moves)."""
     exe = infimix_cli()
     X, _ = blobs(n_per=25, seed=4)
     w = np.random.default_rng(1).uniform(0.5, 2.0, size=len(X))
@@ -337,13 +358,15 @@ def test_same_result_as_the_command_line(method, tmp_path):
     subprocess.run(
         [exe, "--quiet", "cluster", "--input", tmp_path / "x.csv", "--weights", tmp_path / "w.csv",
          "--labels", tmp_path / "l.csv", "--model", tmp_path / "m.json", "--seed", "11",
-         "--method", method],
+         "--method", method, *flags],
         check=True,
     )
     labels = np.loadtxt(tmp_path / "l.csv", dtype=int)
     model = json.loads((tmp_path / "m.json").read_text())
-    m = DirichletProcessGaussianMixture(method=method, random_state=11).fit(X, sample_weight=w)
+    m = DirichletProcessGaussianMixture(method=method, random_state=11, **settings)
+    m.fit(X, sample_weight=w)
     np.testing.assert_array_equal(m.labels_, labels)
+    assert m.alpha_ == model["fit"]["alpha"]
     comps = model["components"]
     np.testing.assert_allclose(m.weights_, [c["weight"] for c in comps], rtol=1e-12)
     np.testing.assert_allclose(m.means_, [c["mean"] for c in comps], rtol=1e-12)

@@ -71,7 +71,7 @@ def fit_mixture(
     covariance_prior: NDArray[np.float64] | None,
     degrees_of_freedom_prior: float | None,
     sampler: str,
-    split_merge: bool,
+    split_merge: str,
     estimate: str,
     prune_fraction: float,
     merge_trials: int,

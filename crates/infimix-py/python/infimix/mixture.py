@@ -118,8 +118,13 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
     sampler : {"collapsed", "uncollapsed"}, default="collapsed"
         Gibbs only: integrate the component parameters out (Neal's algorithm
         3), or sample them every sweep as the thesis's Algorithm 1 does.
-    split_merge : bool, default=True
-        Gibbs only: make split-merge proposals after every sweep.
+    split_merge : bool or {"plain", "targeted"}, default=True
+        Gibbs only: the split-merge proposals made after every sweep. True or
+        "plain": Jain and Neal's, from uniformly drawn pairs of points;
+        "targeted": also greedy launch scans, splits proposed from within a
+        cluster and reallocations of two clusters' points (they mix better on
+        overlapping clusters and cost two to three times as much per sweep; the
+        same moves as ``infimix cluster --moves targeted``); False: none.
     estimate : {"max_joint", "last"}, default="max_joint"
         Gibbs only: report the visited state of highest joint density (a MAP
         partition) or the last one.
@@ -225,7 +230,7 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
         covariance_prior: ArrayLike | None = None,
         random_state: int | np.random.RandomState | None = None,
         sampler: str = "collapsed",
-        split_merge: bool = True,
+        split_merge: bool | str = True,
         estimate: str = "max_joint",
         prune_fraction: float = 1e-3,
         merge_trials: int = 10,
@@ -355,7 +360,7 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
             covariance_prior=self._covariance_prior(d),
             degrees_of_freedom_prior=_optional_float(self.degrees_of_freedom_prior),
             sampler=str(self.sampler),
-            split_merge=bool(self.split_merge),
+            split_merge=_split_merge(self.split_merge),
             estimate=str(self.estimate),
             prune_fraction=float(self.prune_fraction),
             merge_trials=_count("merge_trials", self.merge_trials, minimum=0),
@@ -504,6 +509,15 @@ def _count(name: str, value: object, minimum: int = 1) -> int:
     if not isinstance(value, numbers.Integral) or isinstance(value, bool) or value < minimum:
         raise ValueError(f"{name}={value!r}; give an integer >= {minimum}")
     return int(value)
+
+
+def _split_merge(value: object) -> str:
+    # bool first: True == 1, and a numpy bool is not a str
+    if isinstance(value, (bool, np.bool_)):
+        return "plain" if value else "none"
+    if value in ("plain", "targeted"):
+        return str(value)
+    raise ValueError(f"split_merge={value!r}; choose True or 'plain', 'targeted', or False")
 
 
 def _pair(name: str, value: Any) -> tuple[float, float]:
