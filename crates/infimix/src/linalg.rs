@@ -255,21 +255,85 @@ pub fn packed_column_start(j: usize, d: usize) -> usize {
 
 /// The inverse M = L^{-1} of the lower-triangular factor `l` (row-major d x d, as
 /// in [`Cholesky`]), written packed by columns into `out` (length d (d + 1) / 2;
-/// column j holds rows j..d, see [`packed_column_start`]). Column by column,
-/// L M = I by forward substitution: M_jj = 1 / L_jj, M_ij = -(sum_{k=j..i-1}
-/// L_ik M_kj) / L_ii for i > j.
+/// column j holds rows j..d, see [`packed_column_start`]). By L M = I, row by
+/// row: M_ii = 1 / L_ii and, for j < i,
+///
+/// ```text
+/// M_ij = -(sum_{k=j..i-1} L_ik M_kj) / L_ii,
+/// ```
+///
+/// each sum accumulated from 0 in the order k = j, j + 1, ..., i - 1.
+///
+/// Row i of M is built as the combination sum_k L_ik (row k of M) of the rows
+/// before it: for each k the sums of every j <= k gain L_ik M_kj at once, a loop
+/// over a contiguous row with no dependence between its additions, so it
+/// vectorises; each sum still receives its terms in the order of k, so the bits
+/// are those of the entry-by-entry dot products. (Entry by entry, a chain of
+/// dependent additions, the inversion after every move of a point was 67% of a
+/// Gibbs fit's time at d = 128.) The rows are built in a scratch buffer kept
+/// per thread (no allocation once it has grown to d (d + 1) / 2) and copied to
+/// the column packing that [`lower_packed_sq_norm`] reads. With AVX the loop is
+/// compiled for AVX and chosen at run time, as in [`lower_packed_sq_norm`].
 pub fn invert_lower_packed(l: &[f64], d: usize, out: &mut [f64]) {
-    for j in 0..d {
-        let start = packed_column_start(j, d);
-        let col = &mut out[start..start + d - j];
-        col[0] = 1.0 / l[j * d + j];
-        for i in j + 1..d {
-            let mut s = 0.0;
-            for k in j..i {
-                s += l[i * d + k] * col[k - j];
-            }
-            col[i - j] = -s / l[i * d + i];
+    thread_local! {
+        static ROWS: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
+    }
+    ROWS.with_borrow_mut(|rows| {
+        rows.clear();
+        rows.resize(d * (d + 1) / 2, 0.0);
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx") {
+            // SAFETY: the processor supports AVX, checked just above.
+            unsafe { invert_rows_avx(l, d, rows) };
+            return scatter_rows_to_columns(rows, d, out);
         }
+        invert_rows_in(l, d, rows);
+        scatter_rows_to_columns(rows, d, out);
+    });
+}
+
+/// [`invert_rows_in`] compiled with AVX enabled.
+///
+/// # Safety
+/// The processor must support AVX.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+unsafe fn invert_rows_avx(l: &[f64], d: usize, rows: &mut [f64]) {
+    invert_rows_in(l, d, rows)
+}
+
+/// The rows of L^{-1} (see [`invert_lower_packed`]) into `rows`, packed by rows
+/// (row i, columns 0..=i, starts at i (i + 1) / 2).
+#[inline(always)]
+fn invert_rows_in(l: &[f64], d: usize, rows: &mut [f64]) {
+    for i in 0..d {
+        let (done, rest) = rows.split_at_mut(i * (i + 1) / 2);
+        let sums = &mut rest[..=i];
+        sums.fill(0.0);
+        let mut start = 0;
+        for k in 0..i {
+            let l_ik = l[i * d + k];
+            for (s, &m_kj) in sums[..=k].iter_mut().zip(&done[start..=start + k]) {
+                *s += l_ik * m_kj;
+            }
+            start += k + 1;
+        }
+        let l_ii = l[i * d + i];
+        for s in &mut sums[..i] {
+            *s = -*s / l_ii;
+        }
+        sums[i] = 1.0 / l_ii;
+    }
+}
+
+/// Copies a lower-triangular matrix packed by rows into the packing by columns.
+fn scatter_rows_to_columns(rows: &[f64], d: usize, out: &mut [f64]) {
+    let mut start = 0;
+    for i in 0..d {
+        for (j, &m_ij) in rows[start..=start + i].iter().enumerate() {
+            out[packed_column_start(j, d) + i - j] = m_ij;
+        }
+        start += i + 1;
     }
 }
 
@@ -321,6 +385,65 @@ fn lower_packed_sq_norm_in(m: &[f64], r: &[f64], y: &mut [f64]) -> f64 {
         start += d - j;
     }
     y.iter().fold(0.0, |q, v| q + v * v)
+}
+
+/// ||L^{-1} r||^2 by forward substitution, for L lower triangular (row-major
+/// d x d, as in [`Cholesky`]); `y` is scratch of length d = r.len() (it holds
+/// L^{-1} r after the call).
+///
+/// y_i = (r_i - sum_{k<i} L_ik y_k) / L_ii, each row's sum taken in four
+/// interleaved partial sums (k mod 4), then added pairwise, so that it
+/// vectorises; the bits differ from the product with the packed inverse
+/// ([`lower_packed_sq_norm`]) in the last places. O(d^2), and no inverse to
+/// keep: what the cluster caches use in high dimension, where inverting the
+/// factor after each change (O(d^3)) costs more than every predictive it saves
+/// (see `niw::cache`). With AVX the loop is compiled for AVX and chosen at run
+/// time (the same operations in the same order: the same bits on every machine).
+#[inline]
+pub fn lower_solve_sq_norm(l: &[f64], r: &[f64], y: &mut [f64]) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the processor supports AVX, checked just above.
+        return unsafe { lower_solve_sq_norm_avx(l, r, y) };
+    }
+    lower_solve_sq_norm_in(l, r, y)
+}
+
+/// [`lower_solve_sq_norm`] compiled with AVX enabled.
+///
+/// # Safety
+/// The processor must support AVX.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+unsafe fn lower_solve_sq_norm_avx(l: &[f64], r: &[f64], y: &mut [f64]) -> f64 {
+    lower_solve_sq_norm_in(l, r, y)
+}
+
+/// The loop of [`lower_solve_sq_norm`], inlined into each compiled variant.
+#[inline(always)]
+fn lower_solve_sq_norm_in(l: &[f64], r: &[f64], y: &mut [f64]) -> f64 {
+    let d = r.len();
+    let y = &mut y[..d];
+    let mut q = 0.0;
+    for i in 0..d {
+        let row = &l[i * d..i * d + i];
+        let mut s = [0.0f64; 4];
+        let (head, tail) = (row.chunks_exact(4), &y[..i]);
+        let rem = head.remainder();
+        for (lc, yc) in head.zip(tail.chunks_exact(4)) {
+            for lane in 0..4 {
+                s[lane] += lc[lane] * yc[lane];
+            }
+        }
+        let mut t = 0.0;
+        for (a, b) in rem.iter().zip(&tail[i - rem.len()..]) {
+            t += a * b;
+        }
+        let yi = (r[i] - ((s[0] + s[1]) + (s[2] + s[3]) + t)) / l[i * d + i];
+        y[i] = yi;
+        q += yi * yi;
+    }
+    q
 }
 
 /// 2 sum_i ln L_ii for a factor stored as in [`Cholesky`].
@@ -406,6 +529,52 @@ mod tests {
                 DMatrix::identity(d, d),
                 epsilon = 1e-12
             );
+        }
+    }
+
+    #[test]
+    fn solved_sq_norm_equals_the_product_with_the_inverse() {
+        for d in [1, 2, 3, 4, 5, 7, 8, 9, 33, 64] {
+            let c = Cholesky::from_matrix(&spd(d, 21 + d as u64)).unwrap();
+            let mut m = vec![0.0; d * (d + 1) / 2];
+            invert_lower_packed(c.as_slice(), d, &mut m);
+            let r: Vec<f64> = (0..d).map(|i| ((i * 7 % 5) as f64 - 2.0) * 0.9).collect();
+            let (mut y, mut z) = (vec![0.0; d], vec![0.0; d]);
+            let by_inverse = lower_packed_sq_norm(&m, &r, &mut y);
+            let by_solve = lower_solve_sq_norm(c.as_slice(), &r, &mut z);
+            assert_relative_eq!(by_solve, by_inverse, max_relative = 1e-12);
+            // z is L^{-1} r: L z = r.
+            let lz = c.l_matrix() * DMatrix::from_column_slice(d, 1, &z);
+            for i in 0..d {
+                assert_relative_eq!(lz[i], r[i], epsilon = 1e-12);
+            }
+        }
+    }
+
+    /// The entry-by-entry inversion, column by column (what `invert_lower_packed`
+    /// computed before it was vectorised): the same bits, for every d.
+    #[test]
+    fn packed_inverse_has_the_bits_of_the_entrywise_dot_products() {
+        for d in [1, 2, 3, 5, 8, 17, 40] {
+            let c = Cholesky::from_matrix(&spd(d, 5 + d as u64)).unwrap();
+            let l = c.as_slice();
+            let mut reference = vec![0.0; d * (d + 1) / 2];
+            for j in 0..d {
+                let start = packed_column_start(j, d);
+                let col = &mut reference[start..start + d - j];
+                col[0] = 1.0 / l[j * d + j];
+                for i in j + 1..d {
+                    let mut s = 0.0;
+                    for k in j..i {
+                        s += l[i * d + k] * col[k - j];
+                    }
+                    col[i - j] = -s / l[i * d + i];
+                }
+            }
+            let mut m = vec![f64::NAN; d * (d + 1) / 2];
+            invert_lower_packed(l, d, &mut m);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&m), bits(&reference), "d = {d}");
         }
     }
 

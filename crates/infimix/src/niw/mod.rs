@@ -44,6 +44,7 @@ mod resolution;
 mod stats;
 
 pub use cache::ClusterCache;
+pub(crate) use cache::LAZY_INVERSE_FROM_D;
 pub use hyper::{BaseMeasure, HyperPoint, NiwHyperprior};
 pub use posterior::NiwPosterior;
 pub(crate) use prior::data_moments;

@@ -40,10 +40,15 @@ pub struct ClusterCache {
     mu_n: Vec<f64>,
     psi_n: Vec<f64>,
     chol: Vec<f64>,
-    /// L^{-1} for Psi_n = L L^T, packed by rows (row i holds columns 0..=i), so that
+    /// L^{-1} for Psi_n = L L^T, packed by columns (column j holds rows j..d), so that
     /// the quadratic form of the predictive is ||L^{-1} (x - mu_n)||^2 with
     /// multiplications only; refreshed with the other constants after each change.
+    /// From d = [`LAZY_INVERSE_FROM_D`] on, refreshed only by
+    /// [`refresh_inverse`](Self::refresh_inverse).
     inv_l: Vec<f64>,
+    /// Whether `inv_l` is out of date (the factor has changed since): the
+    /// predictive then solves with the factor instead.
+    inv_stale: bool,
     log_det_psi_n: f64,
     /// ln Gamma((nu_n + 1) / 2), ln Gamma(nu_n / 2), ln Gamma((nu_n + 1 - d) / 2) and
     /// ln Gamma((nu_n - d) / 2) (NaN when nu_n <= d): unit-weight moves update them by
@@ -107,6 +112,18 @@ impl Rejoin {
 /// The integer weights 2..=JOIN_CACHE + 1 whose join constants are cached.
 const JOIN_CACHE: usize = 8;
 
+/// The dimension from which a cache refreshes its L^{-1} only when asked
+/// ([`ClusterCache::refresh_inverse`]), not after every change. Until then its
+/// predictive's quadratic form is a forward substitution with L
+/// ([`crate::linalg::lower_solve_sq_norm`], O(d^2)) instead of the product with
+/// the inverse, whose refresh costs O(d^3): at d = 128 the refreshes were most
+/// of a Gibbs fit's time, because every point that a restricted scan of
+/// split-merge or the start seats changes a cluster, and is followed by one
+/// predictive only. The sweeps ask before each point, so a cluster queried for
+/// many points uses the faster product. Below this dimension the inverse is
+/// refreshed after every change, as it always was, and the fits keep their bits.
+pub(crate) const LAZY_INVERSE_FROM_D: usize = 32;
+
 /// The cache slot of weight w (0 for w = 2), if w is one of the cached weights.
 #[inline]
 fn weight_slot(w: f64) -> Option<usize> {
@@ -133,6 +150,7 @@ impl ClusterCache {
             psi_n: prior.psi_0().to_vec(),
             chol: prior.chol_psi_0().as_slice().to_vec(),
             inv_l: vec![0.0; d * (d + 1) / 2],
+            inv_stale: true,
             log_det_psi_n: prior.log_det_psi_0(),
             lg: [0.0; 4],
             pred_const: 0.0,
@@ -233,10 +251,23 @@ impl ClusterCache {
         }
     }
 
+    /// Brings L^{-1} up to date if the factor has changed since it was last
+    /// inverted (a no-op below [`LAZY_INVERSE_FROM_D`], where every change does).
+    #[inline]
+    pub(crate) fn refresh_inverse(&mut self) {
+        if self.inv_stale {
+            crate::linalg::invert_lower_packed(&self.chol, self.d, &mut self.inv_l);
+            self.inv_stale = false;
+        }
+    }
+
     fn refresh_constants(&mut self) {
         self.join = [(f64::NAN, f64::NAN); JOIN_CACHE];
         self.rejoin = [Rejoin::UNSET; JOIN_CACHE];
-        crate::linalg::invert_lower_packed(&self.chol, self.d, &mut self.inv_l);
+        self.inv_stale = true;
+        if self.d < LAZY_INVERSE_FROM_D {
+            self.refresh_inverse();
+        }
         let d = self.d as f64;
         let k = self.kappa_n;
         self.pred_const = self.lg[0]

@@ -35,8 +35,11 @@ impl ClusterCache {
         }
     }
 
-    /// [`quad`](Self::quad) for any d: the squared norm of L^{-1} (x - mu_n)
-    /// ([`crate::linalg::lower_packed_sq_norm`]).
+    /// [`quad`](Self::quad) for any d: the squared norm of L^{-1} (x - mu_n), by
+    /// the product with the inverse ([`crate::linalg::lower_packed_sq_norm`]) or,
+    /// when that is out of date (only from d =
+    /// [`LAZY_INVERSE_FROM_D`](super::LAZY_INVERSE_FROM_D) on), by forward
+    /// substitution with L ([`crate::linalg::lower_solve_sq_norm`]).
     #[inline(never)]
     fn quad_general(&self, x: &[f64], diff: &mut [f64], work: &mut [f64]) -> f64 {
         let (d, mu) = (self.d, &self.mu_n[..]);
@@ -44,7 +47,11 @@ impl ClusterCache {
         for ((r, &xj), &mj) in diff.iter_mut().zip(&x[..d]).zip(&mu[..d]) {
             *r = xj - mj;
         }
-        crate::linalg::lower_packed_sq_norm(&self.inv_l, diff, work)
+        if self.inv_stale {
+            crate::linalg::lower_solve_sq_norm(&self.chol, diff, work)
+        } else {
+            crate::linalg::lower_packed_sq_norm(&self.inv_l, diff, work)
+        }
     }
 
     /// ln p(x | cluster), the Student-t posterior predictive of one point of
@@ -172,6 +179,44 @@ mod tests {
                 let general = c.quad_general(&y, &mut a, &mut b);
                 assert_eq!(general.to_bits(), plain.to_bits(), "d = {d}");
                 assert!(q > 0.0);
+            }
+        }
+    }
+
+    /// From d = LAZY_INVERSE_FROM_D on a change leaves the inverse out of date
+    /// and the quadratic form solves with the factor: the same number, to
+    /// rounding, as the product with the refreshed inverse. Below, every change
+    /// refreshes it.
+    #[test]
+    fn out_of_date_inverses_solve_to_the_same_quadratic_form() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(9);
+        for d in [
+            super::super::LAZY_INVERSE_FROM_D - 1,
+            super::super::LAZY_INVERSE_FROM_D,
+            70,
+        ] {
+            let pts: Vec<f64> = (0..(3 * d) * d)
+                .map(|_| rng.random::<f64>() * 6.0 - 3.0)
+                .collect();
+            let p = NiwPrior::from_data(&pts, d, None).unwrap();
+            let mut c = ClusterCache::empty(&p);
+            let (mut a, mut b) = (vec![0.0; d], vec![0.0; d]);
+            for x in pts.chunks(d).take(2 * d) {
+                c.add(x, 1.0, &mut a, &mut b);
+            }
+            c.remove(&pts[..d], 1.0, &p, &mut a, &mut b);
+            let lazy = d >= super::super::LAZY_INVERSE_FROM_D;
+            assert_eq!(c.inv_stale, lazy, "d = {d}");
+            let x = &pts[(2 * d + 1) * d..(2 * d + 2) * d];
+            let solved = c.quad(x, &mut a, &mut b);
+            c.refresh_inverse();
+            assert!(!c.inv_stale);
+            let by_inverse = c.quad(x, &mut a, &mut b);
+            if lazy {
+                assert!((solved - by_inverse).abs() <= 1e-12 * by_inverse, "d = {d}");
+            } else {
+                assert_eq!(solved.to_bits(), by_inverse.to_bits(), "d = {d}");
             }
         }
     }

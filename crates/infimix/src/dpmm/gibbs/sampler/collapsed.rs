@@ -6,14 +6,27 @@
 use super::{GibbsSampler, log_join_full};
 use crate::dpmm::categorical::{LazyCategorical, Term};
 use crate::dpmm::gibbs::params::Weighting;
+use crate::niw::LAZY_INVERSE_FROM_D;
 use rand::Rng;
 use std::convert::Infallible;
 
 impl GibbsSampler {
     /// The collapsed sampler's labels: every active point reseated in turn.
+    ///
+    /// From d = [`LAZY_INVERSE_FROM_D`] on, the occupied clusters' inverse
+    /// factors are brought up to date before each point (only the clusters the
+    /// last move changed need it): every point queries every cluster, so the
+    /// product with the inverse pays for its refresh here (see
+    /// [`LAZY_INVERSE_FROM_D`]). Below it they are always up to date.
     pub(super) fn sweep_collapsed<R: Rng + ?Sized>(&mut self, rng: &mut R) {
         let ln_alpha = self.alpha.ln();
+        let lazy = self.d >= LAZY_INVERSE_FROM_D;
         for idx in 0..self.active_points.len() {
+            if lazy {
+                for &k in &self.occupied {
+                    self.slots[k].refresh_inverse();
+                }
+            }
             let i = self.active_points[idx];
             self.reseat_collapsed(i, ln_alpha, rng);
         }
