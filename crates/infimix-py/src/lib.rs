@@ -764,6 +764,19 @@ fn weight_scale_warning(w: PyReadonlyArray1<'_, f64>) -> PyResult<Option<String>
     Ok(infimix::dpmm::weight_scale_warning(w.as_slice()?))
 }
 
+/// The warning for data whose rows repeat ([`infimix::dpmm::repeated_rows_warning`]),
+/// or None.
+#[pyfunction]
+#[pyo3(signature = (x, sample_weight=None))]
+fn repeated_rows_warning<'py>(
+    x: PyReadonlyArray2<'py, f64>,
+    sample_weight: Option<PyReadonlyArray1<'py, f64>>,
+) -> PyResult<Option<String>> {
+    let (data, _, d) = rows("X", &x)?;
+    let w = sample_weight.as_ref().map(|w| w.as_slice()).transpose()?;
+    Ok(infimix::dpmm::repeated_rows_warning(data, d, w))
+}
+
 /// Relative weights rescaled to multiplicities that sum to the number of points
 /// with positive weight (their ratios kept): pass the result as `sample_weight`
 /// when only the ratios of your weights mean something.
@@ -786,6 +799,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(check_bounds, m)?)?;
     m.add_function(wrap_pyfunction!(algorithms, m)?)?;
     m.add_function(wrap_pyfunction!(weight_scale_warning, m)?)?;
+    m.add_function(wrap_pyfunction!(repeated_rows_warning, m)?)?;
     m.add_function(wrap_pyfunction!(relative_weights, m)?)?;
     m.add_class::<AskTellRun>()?;
     m.add_class::<BuiltinProblem>()?;

@@ -2,6 +2,7 @@
 results, and scikit-learn's estimator checks."""
 
 import pickle
+import warnings
 import threading
 import time
 
@@ -312,6 +313,15 @@ def test_fits_release_the_gil():
     # thread spins throughout the fit (about half the time on a busy core).
     assert elapsed > 0.2
     assert count > 0.1 * rate * elapsed, (count, rate, elapsed)
+
+
+def test_repeated_rows_warn_and_distinct_ones_do_not():
+    X, _ = blobs(n_per=20)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        DirichletProcessGaussianMixture(random_state=0).fit(X)
+    with pytest.warns(UserWarning, match="240 of the 320 rows repeat an earlier row exactly"):
+        DirichletProcessGaussianMixture(random_state=0).fit(np.repeat(X, 4, axis=0))
 
 
 def test_split_merge_choices_differ_and_bad_ones_say_what_to_pass():

@@ -9,7 +9,7 @@ use infimix::dpmm::concentration::Concentration;
 use infimix::dpmm::gibbs::{Estimate, GibbsFitParams, GibbsParams, Init, fit_gibbs_observed};
 use infimix::dpmm::mixture::Mixture;
 use infimix::dpmm::vi::{ViParams, fit_vi};
-use infimix::dpmm::{relative_weights, weight_scale_warning};
+use infimix::dpmm::{relative_weights, repeated_rows_warning, weight_scale_warning};
 use infimix::niw::NiwPrior;
 use infimix_experiments::args::{PriorKind, SamplerArgs, concentration, parse_gamma};
 use infimix_io::csv::{self as io, Points};
@@ -32,7 +32,9 @@ Gamma(1, 1) prior, and Gibbs starts from a burn-in on 2000 random points. Weight
 multiplicities; relative weights need --relative-weights. A column recorded on a lattice \
 (integers such as grey levels or counts, fixed decimals, with repeated values) is fitted as \
 the continuous values it rounds: uniform noise within one lattice step is added once, drawn \
-from --seed, so that ties do not become clusters.\n\n\
+from --seed, so that ties do not become clusters. Rows that repeat exactly (5% of the rows or \
+more, outside lattice columns) get a warning: each repeat is another observation at one place, \
+and clusters of repeats have no spread.\n\n\
 Example:\n  infimix cluster --input data.csv --labels labels.csv --model model.json --plot clusters.png"
 )]
 pub struct Args {
@@ -334,6 +336,9 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
         }
     });
     if let Some(msg) = weights.as_deref().and_then(weight_scale_warning) {
+        eprintln!("warning: {msg}");
+    }
+    if let Some(msg) = repeated_rows_warning(&points.data, points.d, weights.as_deref()) {
         eprintln!("warning: {msg}");
     }
     // The d x d matrices of the prior and the clusters, before any is allocated.

@@ -678,6 +678,31 @@ fn targeted_moves_are_recorded_and_conflict_with_no_split_merge() {
     assert!(!other.exists() && !other_model.exists());
 }
 
+/// Data whose rows repeat (each point three times) get a warning that says
+/// what repeats do to the fit and what to do; the fit still runs.
+#[test]
+fn repeated_rows_warn() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut s = String::new();
+    for p in points() {
+        s.push_str(&format!("{},{}\n", p[0], p[1]).repeat(3));
+    }
+    let input = dir.path().join("repeated.csv");
+    fs::write(&input, s).unwrap();
+    let (labels, model) = (dir.path().join("l.csv"), dir.path().join("m.json"));
+    let out = cluster_to(&input, &labels, &model, &["--sweeps", "5"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("warning: 60 of the 90 rows repeat an earlier row exactly")
+            && err.contains("give each row once"),
+        "{err}"
+    );
+    assert_eq!(read_labels(&labels).len(), 90);
+}
+
 /// Weights that sum to 1 (relative weights) get a warning that says what to
 /// pass, and `--relative-weights` rescales them: the three clusters come back.
 #[test]

@@ -23,6 +23,7 @@ __all__ = [
     "check_bounds",
     "algorithms",
     "weight_scale_warning",
+    "repeated_rows_warning",
     "relative_weights",
     "AskTellRun",
     "BuiltinProblem",
@@ -108,6 +109,12 @@ def algorithms() -> list[str]:
 def weight_scale_warning(w: NDArray[np.float64]) -> str | None:
     """The warning for weights that sum to less than half the number of
     weighted points, or None."""
+
+def repeated_rows_warning(
+    x: NDArray[np.float64], sample_weight: NDArray[np.float64] | None = None
+) -> str | None:
+    """The warning for data of which at least 5% of the rows repeat an
+    earlier row exactly (coordinates on a lattice left out), or None."""
 
 def relative_weights(w: NDArray[np.float64]) -> NDArray[np.float64]:
     """Relative weights rescaled to multiplicities that sum to the number of

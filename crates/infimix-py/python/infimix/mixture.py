@@ -306,6 +306,9 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
             if message is not None:
                 warnings.warn(message.replace("`infimix cluster --relative-weights`, ", ""),
                               UserWarning, stacklevel=3)
+        message = _core.repeated_rows_warning(data, sample_weight)
+        if message is not None:
+            warnings.warn(message, UserWarning, stacklevel=3)
         if self.method == "gibbs" and self.n_components is not None:
             # A warning, not an error: scikit-learn's estimator checks set
             # n_components on every estimator that has it.

@@ -76,6 +76,69 @@ pub fn weight_scale_warning(weights: &[f64]) -> Option<String> {
     })
 }
 
+/// The fraction of rows (of positive weight) from which [`repeated_rows_warning`]
+/// warns: iris repeats 1 row in 150 (0.7%), which it leaves alone.
+const REPEATED_ROWS_WARN: f64 = 0.05;
+
+/// Rows that repeat an earlier row exactly are independent observations at one
+/// place to the model (as weights are multiplicities): a cluster of repeats has
+/// no spread, its marginal likelihood grows as the prior's scale falls, and the
+/// posterior prefers many small clusters of repeats (100 rows of three
+/// Gaussians each repeated 5 times: 32 clusters). Coordinates on a lattice are
+/// left out of the comparison, because the fits dequantise them
+/// ([`crate::niw::resolution`]), and so are constant ones. A warning that says what to do when at least 5%
+/// of the rows of positive weight repeat an earlier one in the other
+/// coordinates, `None` otherwise (and when every coordinate is on a lattice).
+/// Rows are compared by a 64-bit hash of their values (a collision, about
+/// n^2 / 2^65, can only raise the count), in O(n d) time and 8 bytes a row.
+pub fn repeated_rows_warning(data: &[f64], d: usize, weights: Option<&[f64]>) -> Option<String> {
+    use std::hash::{BuildHasher, Hasher};
+    let n = data.len().checked_div(d)?;
+    // Constant coordinates (resolution 0 too) tie every row and say nothing.
+    let constant = |j: usize| (1..n).all(|i| data[i * d + j] == data[j]);
+    let continuous: Vec<usize> = crate::niw::resolution(data, d)
+        .iter()
+        .enumerate()
+        .filter_map(|(j, &q)| (q == 0.0 && !constant(j)).then_some(j))
+        .collect();
+    if continuous.is_empty() {
+        return None;
+    }
+    // A fixed hasher (not a random state): the same count on every run.
+    let hasher =
+        std::hash::BuildHasherDefault::<std::collections::hash_map::DefaultHasher>::default();
+    let mut seen = std::collections::HashSet::with_capacity(n);
+    let (mut rows, mut repeats) = (0usize, 0usize);
+    for i in 0..n {
+        if weights.is_some_and(|w| w[i] <= 0.0) {
+            continue;
+        }
+        let mut h = hasher.build_hasher();
+        for &j in &continuous {
+            let v = data[i * d + j];
+            // 0.0 and -0.0 are one value.
+            h.write_u64(if v == 0.0 { 0 } else { v.to_bits() });
+        }
+        rows += 1;
+        if !seen.insert(h.finish()) {
+            repeats += 1;
+        }
+    }
+    (rows > 0 && repeats as f64 >= REPEATED_ROWS_WARN * rows as f64).then(|| {
+        format!(
+            "{repeats} of the {rows} rows repeat an earlier row exactly{}: each repeat counts as \
+             another observation at the same place (as a weight does), so a cluster of repeats has \
+             no spread and the fit can cut the data into many small clusters; if the repeats are \
+             not separate observations, give each row once",
+            if continuous.len() < d {
+                " (in the coordinates that are not on a lattice)"
+            } else {
+                ""
+            }
+        )
+    })
+}
+
 /// Relative weights rescaled to multiplicities that sum to the number of points
 /// with positive weight (their ratios, which are all relative weights say, kept).
 /// Weights whose sum overflows (1e308 each) are divided by the largest first.
@@ -118,5 +181,36 @@ mod tests {
             relative_weights(&[1e308, 1e308, 0.5e308]),
             vec![1.2, 1.2, 0.6]
         );
+    }
+
+    #[test]
+    fn repeated_rows_warn_unless_few_or_on_a_lattice() {
+        let d = 2;
+        // 40 distinct continuous rows, then 10 of them again: 20% repeats.
+        let mut data: Vec<f64> = (0..80)
+            .map(|k| (k as f64 * 0.731).sin() * 3.0 + 0.1)
+            .collect();
+        data.extend_from_within(..20);
+        let msg = repeated_rows_warning(&data, d, None).expect("20% of the rows repeat");
+        assert!(msg.starts_with("10 of the 50 rows repeat"), "{msg}");
+        // The repeats given weight 0 are left out; 1 repeat in 41 is under 5%.
+        let mut w = vec![1.0; 50];
+        w[40..].iter_mut().for_each(|v| *v = 0.0);
+        assert_eq!(repeated_rows_warning(&data, d, Some(&w)), None);
+        w[40] = 1.0;
+        assert_eq!(repeated_rows_warning(&data, d, Some(&w)), None);
+        // -0.0 repeats 0.0.
+        let zeros = [0.0, 1.5, -0.0, 1.5, 2.0, 0.25, 0.3, 0.77];
+        assert!(repeated_rows_warning(&zeros, d, None).is_some());
+        // Integer data (every coordinate on a lattice) are dequantised: no warning.
+        let ints: Vec<f64> = (0..100).map(|k| (k % 7) as f64).collect();
+        assert_eq!(repeated_rows_warning(&ints, d, None), None);
+        // A constant coordinate beside a lattice one: no continuous coordinate.
+        let flat: Vec<f64> = (0..100)
+            .map(|k| if k % 2 == 0 { 4.5 } else { (k % 7) as f64 })
+            .collect();
+        assert_eq!(repeated_rows_warning(&flat, d, None), None);
+        // No rows, no warning.
+        assert_eq!(repeated_rows_warning(&[], d, None), None);
     }
 }
