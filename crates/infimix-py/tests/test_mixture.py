@@ -324,6 +324,15 @@ def test_repeated_rows_warn_and_distinct_ones_do_not():
         DirichletProcessGaussianMixture(random_state=0).fit(np.repeat(X, 4, axis=0))
 
 
+@pytest.mark.parametrize("covariance_type", ["diag", "spherical", "tied"])
+def test_covariance_types_other_than_full_are_refused(covariance_type):
+    X, _ = blobs(n_per=10)
+    with pytest.raises(ValueError, match=f"covariance_type='{covariance_type}': only 'full'"):
+        DirichletProcessGaussianMixture(covariance_type=covariance_type).fit(X)
+    m = DirichletProcessGaussianMixture(covariance_type="full", random_state=0).fit(X)
+    assert m.covariances_.shape == (m.n_components_, 2, 2)
+
+
 def test_split_merge_choices_differ_and_bad_ones_say_what_to_pass():
     X, _ = blobs(n_per=25, seed=4)
     alphas = {

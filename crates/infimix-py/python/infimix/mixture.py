@@ -70,6 +70,11 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
         (keep it well above the number of clusters you expect); None: 20.
         Gibbs sampling needs no bound: a value given with ``method="gibbs"``
         has no effect and says so in a warning.
+    covariance_type : {"full"}, default="full"
+        Each component's covariance is a full matrix (the Normal-inverse-Wishart
+        base measure). scikit-learn's "tied", "diag" and "spherical" are not
+        implemented and are refused with an error that says so (not silently
+        fitted as "full").
     max_iter : int or None, default=None
         Gibbs: the number of sweeps (default 100). VI: the most iterations
         (default 200).
@@ -220,6 +225,7 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
         *,
         method: str = "gibbs",
         n_components: int | None = None,
+        covariance_type: str = "full",
         max_iter: int | None = None,
         tol: float = 1e-6,
         weight_concentration_prior: float | None = None,
@@ -241,6 +247,7 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
     ) -> None:
         self.method = method
         self.n_components = n_components
+        self.covariance_type = covariance_type
         self.max_iter = max_iter
         self.tol = tol
         self.weight_concentration_prior = weight_concentration_prior
@@ -298,6 +305,12 @@ class DirichletProcessGaussianMixture(DensityMixin, BaseEstimator):
         warm = bool(self.warm_start) and previous_d == d
         if self.method not in DEFAULT_MAX_ITER:
             raise ValueError(f"method={self.method!r}; choose 'gibbs' or 'vi'")
+        if self.covariance_type != "full":
+            raise ValueError(
+                f"covariance_type={self.covariance_type!r}: only 'full' is implemented "
+                "(each component has a full covariance, under a Normal-inverse-Wishart "
+                "prior); leave covariance_type='full'"
+            )
         if sample_weight is not None:
             sample_weight = np.ascontiguousarray(
                 _check_sample_weight(sample_weight, data, dtype=np.float64, ensure_non_negative=True)
