@@ -13,6 +13,30 @@
 use crate::error::{Error, Result};
 use nalgebra::DMatrix;
 
+/// `fn NAME(ARGS) -> RET = INNER`: a function that calls INNER (an
+/// `#[inline(always)]` loop) compiled for AVX's four-wide registers where the
+/// processor has AVX (chosen at run time), and as compiled elsewhere. AVX without
+/// FMA contracts nothing, so both run the same operations in the same order: the
+/// same bits on every machine. Doc comments given before `fn` document it.
+macro_rules! avx_dispatch {
+    ($(#[$meta:meta])* $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? = $inner:ident) => {
+        $(#[$meta])*
+        #[inline]
+        $vis fn $name($($arg: $ty),*) $(-> $ret)? {
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx") {
+                #[target_feature(enable = "avx")]
+                unsafe fn avx($($arg: $ty),*) $(-> $ret)? {
+                    $inner($($arg),*)
+                }
+                // SAFETY: the processor supports AVX, checked just above.
+                return unsafe { avx($($arg),*) };
+            }
+            $inner($($arg),*)
+        }
+    };
+}
+
 /// A lower-triangular Cholesky factor `L` with `A = L L^T`, stored row-major in
 /// a flat `d * d` buffer (the strict upper triangle is kept at zero).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -281,25 +305,14 @@ pub fn invert_lower_packed(l: &[f64], d: usize, out: &mut [f64]) {
     ROWS.with_borrow_mut(|rows| {
         rows.clear();
         rows.resize(d * (d + 1) / 2, 0.0);
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx") {
-            // SAFETY: the processor supports AVX, checked just above.
-            unsafe { invert_rows_avx(l, d, rows) };
-            return scatter_rows_to_columns(rows, d, out);
-        }
-        invert_rows_in(l, d, rows);
+        invert_rows(l, d, rows);
         scatter_rows_to_columns(rows, d, out);
     });
 }
 
-/// [`invert_rows_in`] compiled with AVX enabled.
-///
-/// # Safety
-/// The processor must support AVX.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx")]
-unsafe fn invert_rows_avx(l: &[f64], d: usize, rows: &mut [f64]) {
-    invert_rows_in(l, d, rows)
+avx_dispatch! {
+    /// [`invert_rows_in`], compiled for AVX where the processor has it.
+    fn invert_rows(l: &[f64], d: usize, rows: &mut [f64]) = invert_rows_in
 }
 
 /// The rows of L^{-1} (see [`invert_lower_packed`]) into `rows`, packed by rows
@@ -337,37 +350,21 @@ fn scatter_rows_to_columns(rows: &[f64], d: usize, out: &mut [f64]) {
     }
 }
 
-/// ||M r||^2 for M lower triangular, packed by columns as
-/// [`invert_lower_packed`] writes it; `y` is scratch of length d = r.len().
-///
-/// y = M r is accumulated column by column, y_i += M_ij r_j for j = 0, 1, ...:
-/// each y_i is the sum sum_{j <= i} M_ij r_j in the order of j, the bits of a
-/// row-by-row dot product, but the inner loop runs down a contiguous column with
-/// no dependence between its additions, so it vectorises (digits, d = 64: row
-/// by row, the Gibbs sampler spent 58% of its time in this product). Then
-/// ||y||^2 in the order i = 0, 1, ....
-///
-/// On x86-64 processors with AVX the same loop is compiled for AVX's four-wide
-/// registers and chosen at run time: the same operations in the same order
-/// (AVX without FMA contracts nothing), so the same bits on every machine.
-#[inline]
-pub fn lower_packed_sq_norm(m: &[f64], r: &[f64], y: &mut [f64]) -> f64 {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx") {
-        // SAFETY: the processor supports AVX, checked just above.
-        return unsafe { lower_packed_sq_norm_avx(m, r, y) };
-    }
-    lower_packed_sq_norm_in(m, r, y)
-}
-
-/// [`lower_packed_sq_norm`] compiled with AVX enabled.
-///
-/// # Safety
-/// The processor must support AVX.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx")]
-unsafe fn lower_packed_sq_norm_avx(m: &[f64], r: &[f64], y: &mut [f64]) -> f64 {
-    lower_packed_sq_norm_in(m, r, y)
+avx_dispatch! {
+    /// ||M r||^2 for M lower triangular, packed by columns as
+    /// [`invert_lower_packed`] writes it; `y` is scratch of length d = r.len().
+    ///
+    /// y = M r is accumulated column by column, y_i += M_ij r_j for j = 0, 1, ...:
+    /// each y_i is the sum sum_{j <= i} M_ij r_j in the order of j, the bits of a
+    /// row-by-row dot product, but the inner loop runs down a contiguous column with
+    /// no dependence between its additions, so it vectorises (digits, d = 64: row
+    /// by row, the Gibbs sampler spent 58% of its time in this product). Then
+    /// ||y||^2 in the order i = 0, 1, ....
+    ///
+    /// On x86-64 processors with AVX the same loop is compiled for AVX's four-wide
+    /// registers and chosen at run time: the same operations in the same order
+    /// (AVX without FMA contracts nothing), so the same bits on every machine.
+    pub fn lower_packed_sq_norm(m: &[f64], r: &[f64], y: &mut [f64]) -> f64 = lower_packed_sq_norm_in
 }
 
 /// The loop of [`lower_packed_sq_norm`], inlined into each compiled variant.
@@ -387,36 +384,20 @@ fn lower_packed_sq_norm_in(m: &[f64], r: &[f64], y: &mut [f64]) -> f64 {
     y.iter().fold(0.0, |q, v| q + v * v)
 }
 
-/// ||L^{-1} r||^2 by forward substitution, for L lower triangular (row-major
-/// d x d, as in [`Cholesky`]); `y` is scratch of length d = r.len() (it holds
-/// L^{-1} r after the call).
-///
-/// y_i = (r_i - sum_{k<i} L_ik y_k) / L_ii, each row's sum taken in four
-/// interleaved partial sums (k mod 4), then added pairwise, so that it
-/// vectorises; the bits differ from the product with the packed inverse
-/// ([`lower_packed_sq_norm`]) in the last places. O(d^2), and no inverse to
-/// keep: what the cluster caches use in high dimension, where inverting the
-/// factor after each change (O(d^3)) costs more than every predictive it saves
-/// (see `niw::cache`). With AVX the loop is compiled for AVX and chosen at run
-/// time (the same operations in the same order: the same bits on every machine).
-#[inline]
-pub fn lower_solve_sq_norm(l: &[f64], r: &[f64], y: &mut [f64]) -> f64 {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx") {
-        // SAFETY: the processor supports AVX, checked just above.
-        return unsafe { lower_solve_sq_norm_avx(l, r, y) };
-    }
-    lower_solve_sq_norm_in(l, r, y)
-}
-
-/// [`lower_solve_sq_norm`] compiled with AVX enabled.
-///
-/// # Safety
-/// The processor must support AVX.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx")]
-unsafe fn lower_solve_sq_norm_avx(l: &[f64], r: &[f64], y: &mut [f64]) -> f64 {
-    lower_solve_sq_norm_in(l, r, y)
+avx_dispatch! {
+    /// ||L^{-1} r||^2 by forward substitution, for L lower triangular (row-major
+    /// d x d, as in [`Cholesky`]); `y` is scratch of length d = r.len() (it holds
+    /// L^{-1} r after the call).
+    ///
+    /// y_i = (r_i - sum_{k<i} L_ik y_k) / L_ii, each row's sum taken in four
+    /// interleaved partial sums (k mod 4), then added pairwise, so that it
+    /// vectorises; the bits differ from the product with the packed inverse
+    /// ([`lower_packed_sq_norm`]) in the last places. O(d^2), and no inverse to
+    /// keep: what the cluster caches use in high dimension, where inverting the
+    /// factor after each change (O(d^3)) costs more than every predictive it saves
+    /// (see `niw::cache`). With AVX the loop is compiled for AVX and chosen at run
+    /// time (the same operations in the same order: the same bits on every machine).
+    pub fn lower_solve_sq_norm(l: &[f64], r: &[f64], y: &mut [f64]) -> f64 = lower_solve_sq_norm_in
 }
 
 /// The loop of [`lower_solve_sq_norm`], inlined into each compiled variant.
