@@ -18,6 +18,7 @@ use infimix_io::write;
 use rand::SeedableRng;
 use rand::rngs::ChaCha8Rng;
 use serde::Serialize;
+use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
 /// Arguments of `infimix cluster`.
@@ -70,6 +71,15 @@ pub struct Args {
     /// proposals). (Gibbs only; VI uses --max-iter.)
     #[arg(long, value_name = "N", default_value_t = 100)]
     pub sweeps: usize,
+
+    /// Stop the Gibbs chain after the sweep during which S seconds have passed
+    /// since the fit began (its start included), even if fewer than --sweeps have
+    /// run. The chain is the same for a seed, but where it stops depends on the
+    /// machine: the summary and the model file say how many sweeps ran, and
+    /// --sweeps with that number (and no --max-seconds) gives the same fit again.
+    /// (Gibbs only; VI stops when it converges, see --tol, or at --max-iter.)
+    #[arg(long, value_name = "S")]
+    pub max_seconds: Option<f64>,
 
     /// Seed of the random-number generator (ChaCha8); the same seed and inputs give
     /// the same outputs.
@@ -232,8 +242,11 @@ pub fn components(m: &Mixture) -> Vec<ComponentInfo> {
 struct Settings {
     method: Method,
     concentration: Concentration,
+    /// Gibbs: the sweeps that ran.
     #[serde(skip_serializing_if = "Option::is_none")]
     sweeps: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    max_seconds: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     estimate: Option<&'static str>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -283,6 +296,8 @@ struct Outcome {
     info: FitInfo,
     /// For the summary line.
     progress: String,
+    /// Gibbs: the sweeps that ran (fewer than --sweeps after --max-seconds).
+    sweeps_run: Option<usize>,
 }
 
 #[derive(Debug, Serialize)]
@@ -303,6 +318,17 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
     let conc = concentration(args.alpha, args.alpha_prior)?;
     if args.sweeps == 0 {
         bail!("--sweeps must be at least 1");
+    }
+    if let Some(limit) = args.max_seconds {
+        if !(limit.is_finite() && limit > 0.0) {
+            bail!("--max-seconds {limit}: give a positive number of seconds");
+        }
+        if args.method == Method::Vi {
+            bail!(
+                "--max-seconds stops a Gibbs chain; variational inference stops when it \
+                 converges (--tol) or at --max-iter: leave --max-seconds out, or use --method gibbs"
+            );
+        }
     }
     if args.method == Method::Gibbs && args.n_init != 1 {
         bail!(
@@ -368,6 +394,7 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
                 estimate: args.estimate.into(),
             };
             let bar = progress::bar(args.sweeps as u64, "gibbs", ctx.quiet);
+            let started = std::time::Instant::now();
             let r = fit_gibbs_observed(
                 prior,
                 &points.data,
@@ -377,10 +404,25 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
                 |_, st| {
                     bar.set_message(format!("K = {}", st.clusters));
                     bar.inc(1);
+                    match args.max_seconds {
+                        Some(limit) if started.elapsed().as_secs_f64() >= limit => {
+                            ControlFlow::Break(())
+                        }
+                        _ => ControlFlow::Continue(()),
+                    }
                 },
             );
             bar.finish_and_clear();
             let r = r.with_context(|| format!("cannot cluster {}", args.input.display()))?;
+            let ran = r.trace.len();
+            let stopped = if ran < args.sweeps {
+                format!(
+                    "; stopped by --max-seconds after {ran} sweeps (--sweeps {ran} without \
+                     --max-seconds gives this fit again)"
+                )
+            } else {
+                String::new()
+            };
             Outcome {
                 prior: PriorInfo::new(args.prior, &r.prior, r.hyperparameters),
                 info: FitInfo::Gibbs {
@@ -389,10 +431,8 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
                     log_joint: r.log_joint,
                     chosen_sweep: r.chosen_sweep,
                 },
-                progress: format!(
-                    "Gibbs, state of sweep {} of {}",
-                    r.chosen_sweep, args.sweeps
-                ),
+                progress: format!("Gibbs, state of sweep {} of {ran}{stopped}", r.chosen_sweep),
+                sweeps_run: Some(ran),
                 mixture: r.mixture,
                 labels: r.labels,
             }
@@ -431,6 +471,7 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
                         "not converged: raise --max-iter"
                     }
                 ),
+                sweeps_run: None,
                 mixture: r.mixture,
                 labels: r.labels,
             }
@@ -449,7 +490,8 @@ pub fn run(ctx: &Context, args: Args) -> Result<()> {
             settings: Settings {
                 method: args.method,
                 concentration: conc,
-                sweeps: (args.method == Method::Gibbs).then_some(args.sweeps),
+                sweeps: fit.sweeps_run,
+                max_seconds: args.max_seconds,
                 estimate: (args.method == Method::Gibbs).then_some(match args.estimate {
                     EstimateArg::MaxJoint => "max_joint",
                     EstimateArg::Last => "last",

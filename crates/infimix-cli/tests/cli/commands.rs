@@ -678,6 +678,48 @@ fn targeted_moves_are_recorded_and_conflict_with_no_split_merge() {
     assert!(!other.exists() && !other_model.exists());
 }
 
+/// `--max-seconds` stops the chain after the sweep in which the time ran out:
+/// with a limit no sweep can meet, after the first; the summary and the model
+/// file say so, and `--sweeps 1` gives the same fit. A limit that is not a
+/// positive number, or one given to VI, is an error that writes nothing.
+#[test]
+fn max_seconds_stops_the_chain_and_the_fit_can_be_repeated() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = write_points(dir.path(), "data.csv", false);
+    let (labels, model) = (dir.path().join("l.csv"), dir.path().join("m.json"));
+    let out = cluster_to(&input, &labels, &model, &["--max-seconds", "1e-9"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let summary = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        summary.contains("state of sweep 1 of 1; stopped by --max-seconds after 1 sweeps"),
+        "{summary}"
+    );
+    let m = read_model(&model);
+    assert_eq!(m["settings"]["sweeps"], 1, "{}", m["settings"]);
+    assert_eq!(m["settings"]["max_seconds"], 1e-9);
+    let (again, again_model) = (dir.path().join("l1.csv"), dir.path().join("m1.json"));
+    cluster_to(&input, &again, &again_model, &["--sweeps", "1"])
+        .assert()
+        .success();
+    assert_eq!(read_labels(&again), read_labels(&labels));
+    assert_eq!(read_model(&again_model)["components"], m["components"]);
+    for bad in [
+        &["--max-seconds", "0"][..],
+        &["--max-seconds", "5", "--method", "vi"],
+    ] {
+        let (l, md) = (dir.path().join("bad.csv"), dir.path().join("bad.json"));
+        let out = cluster_to(&input, &l, &md, bad).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            !out.status.success() && err.contains("--max-seconds"),
+            "{err}"
+        );
+        assert!(!l.exists() && !md.exists());
+    }
+}
+
 /// Data whose rows repeat (each point three times) get a warning that says
 /// what repeats do to the fit and what to do; the fit still runs.
 #[test]

@@ -98,6 +98,7 @@ pub(super) fn fit_one(
         }
         k_trace.push(st.clusters as f64);
         big_trace.push(count_big(&labels, st.clusters) as f64);
+        std::ops::ControlFlow::Continue(())
     })?;
     if let Some(e) = err {
         return Err(e.into());

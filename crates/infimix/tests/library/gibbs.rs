@@ -4,6 +4,7 @@
 use infimix::dpmm::concentration::Concentration;
 use infimix::dpmm::gibbs::{
     Estimate, GibbsFitParams, GibbsParams, GibbsSampler, Init, Variant, fit_gibbs,
+    fit_gibbs_observed,
 };
 use infimix::metrics::clustering::ari;
 use infimix::niw::{NiwHyperprior, NiwPrior};
@@ -29,6 +30,52 @@ fn three_clusters(seed: u64) -> (Vec<f64>, Vec<usize>) {
         }
     }
     (x, truth)
+}
+
+/// An observer that stops the chain after sweep t gives the fit of t sweeps,
+/// for either estimate (what `infimix cluster --max-seconds` relies on).
+#[test]
+fn a_chain_stopped_after_t_sweeps_is_the_fit_of_t_sweeps() {
+    let (x, _) = three_clusters(2);
+    let prior = NiwPrior::from_data(&x, 2, None).unwrap();
+    for estimate in [Estimate::Last, Estimate::MaxJoint] {
+        let params = |sweeps| GibbsFitParams {
+            sampler: GibbsParams::default(),
+            init: Init::Sequential,
+            sweeps,
+            estimate,
+        };
+        let short = fit_gibbs(
+            prior.clone(),
+            &x,
+            None,
+            &params(7),
+            &mut ChaCha8Rng::seed_from_u64(3),
+        )
+        .unwrap();
+        let mut seen = 0;
+        let stopped = fit_gibbs_observed(
+            prior.clone(),
+            &x,
+            None,
+            &params(50),
+            &mut ChaCha8Rng::seed_from_u64(3),
+            |_, st| {
+                seen += 1;
+                if st.sweep == 7 {
+                    std::ops::ControlFlow::Break(())
+                } else {
+                    std::ops::ControlFlow::Continue(())
+                }
+            },
+        )
+        .unwrap();
+        assert_eq!(seen, 7);
+        assert_eq!(stopped.trace, short.trace);
+        assert_eq!(stopped.labels, short.labels);
+        assert_eq!(stopped.chosen_sweep, short.chosen_sweep);
+        assert_eq!(stopped.log_joint.to_bits(), short.log_joint.to_bits());
+    }
 }
 
 #[test]

@@ -9,6 +9,7 @@ use crate::error::{Error, Result};
 use crate::niw::{BaseMeasure, NiwPrior};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
+use std::ops::ControlFlow;
 
 /// The result of [`fit_gibbs`].
 #[derive(Debug, Clone)]
@@ -99,19 +100,23 @@ pub fn fit_gibbs<R: Rng + ?Sized>(
     params: &GibbsFitParams,
     rng: &mut R,
 ) -> Result<GibbsFit> {
-    fit_gibbs_observed(prior, data, weights, params, rng, |_, _| {})
+    fit_gibbs_observed(prior, data, weights, params, rng, |_, _| {
+        ControlFlow::Continue(())
+    })
 }
 
 /// [`fit_gibbs`], calling `on_sweep` with the sampler and the sweep's
-/// statistics after every sweep (for progress bars and traces); the same draws
-/// and the same result.
+/// statistics after every sweep (for progress bars, traces and stops): the
+/// same draws and the same result, or, if `on_sweep` returns
+/// `ControlFlow::Break` after sweep t, the result of a fit of t sweeps (see
+/// [`run_chain`]).
 pub fn fit_gibbs_observed<R: Rng + ?Sized>(
     prior: impl Into<BaseMeasure>,
     data: &[f64],
     weights: Option<&[f64]>,
     params: &GibbsFitParams,
     rng: &mut R,
-    on_sweep: impl FnMut(&GibbsSampler, &SweepStats),
+    on_sweep: impl FnMut(&GibbsSampler, &SweepStats) -> ControlFlow<()>,
 ) -> Result<GibbsFit> {
     params.validate()?;
     let (sampler, init) = (params.sampler.clone(), &params.init);
@@ -163,13 +168,18 @@ pub struct ChainRun<T> {
 /// only when a sweep's state becomes the chosen one (for [`Estimate::Last`],
 /// once, after the last sweep): a caller that needs only the labels does not pay
 /// for a mixture per improvement.
+///
+/// `on_sweep` returning `ControlFlow::Break` after sweep t ends the chain there
+/// (a time limit, say): the result is that of `run_chain` with t sweeps, the
+/// last sweep being t. What decides the stop is the caller's: a stop on the
+/// clock makes the number of sweeps, and so the result, depend on the machine.
 pub fn run_chain<R: Rng + ?Sized, T>(
     s: &mut GibbsSampler,
     sweeps: usize,
     estimate: Estimate,
     rng: &mut R,
     mut keep: impl FnMut(&GibbsSampler) -> Result<T>,
-    mut on_sweep: impl FnMut(&GibbsSampler, &SweepStats),
+    mut on_sweep: impl FnMut(&GibbsSampler, &SweepStats) -> ControlFlow<()>,
 ) -> Result<ChainRun<T>> {
     if sweeps == 0 {
         return Err(Error::param("the number of sweeps must be at least 1"));
@@ -178,9 +188,10 @@ pub fn run_chain<R: Rng + ?Sized, T>(
     let mut best: Option<(f64, T, usize)> = None;
     for t in 0..sweeps {
         let st = s.sweep(rng)?;
-        on_sweep(s, &st);
+        let stop = on_sweep(s, &st).is_break();
+        let last = stop || t + 1 == sweeps;
         let better = match (&best, estimate) {
-            (_, Estimate::Last) => t + 1 == sweeps,
+            (_, Estimate::Last) => last,
             (None, Estimate::MaxJoint) => true,
             (Some(b), Estimate::MaxJoint) => st.log_joint > b.0,
         };
@@ -188,6 +199,9 @@ pub fn run_chain<R: Rng + ?Sized, T>(
             best = Some((st.log_joint, keep(s)?, st.sweep));
         }
         trace.push(st);
+        if stop {
+            break;
+        }
     }
     let (log_joint, kept, chosen_sweep) = best.ok_or_else(|| Error::numerical("no sweep ran"))?;
     Ok(ChainRun {

@@ -100,7 +100,7 @@ impl DpReps {
             Estimate::MaxJoint,
             rng,
             keep,
-            |_, _| {},
+            |_, _| std::ops::ControlFlow::Continue(()),
         )?
         .kept;
         let k = labels.iter().copied().max().unwrap_or(0) + 1;
