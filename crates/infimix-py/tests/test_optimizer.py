@@ -64,12 +64,18 @@ def test_tell_errors_leave_the_optimizer_unchanged():
         opt.tell(np.zeros((1, 2)), [0.0])
     X = opt.ask()
     values = np.array([himmelblau(x) for x in X])
-    with pytest.raises(ValueError, match="rewards but the batch has"):
+    with pytest.raises(ValueError, match=f"{len(X) - 1} values for a batch of {len(X)} points"):
         opt.tell(X, values[1:])
     bad = values.copy()
     bad[5] = np.nan
-    with pytest.raises(ValueError, match="sample 5 is NaN"):
+    # In the caller's terms (objective values), not the library's rewards.
+    with pytest.raises(ValueError, match="the value of point 5 is nan; every objective value"):
         opt.tell(X, bad)
+    bad[5] = -np.inf
+    with pytest.raises(ValueError, match="the value of point 5 is -inf"):
+        opt.tell(X, bad)
+    with pytest.raises(ValueError, match="optimize: f: the value of point 0 is nan"):
+        Optimizer([(-6, 6), (-6, 6)], seed=3).optimize(lambda x: float("nan"))
     with pytest.raises(ValueError, match="not the batch"):
         opt.tell(X[::-1], values)
     np.testing.assert_array_equal(opt.ask(), X)

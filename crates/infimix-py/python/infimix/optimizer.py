@@ -238,6 +238,7 @@ class Optimizer:
         values = np.asarray(values, dtype=np.float64)
         if values.ndim != 1:
             values = values.reshape(-1)
+        _check_values("tell(X, values)", values, len(asked))
         self._run.tell(np.ascontiguousarray(self._reward(values)))
 
     def stop(self) -> dict[str, str]:
@@ -301,7 +302,8 @@ class Optimizer:
         values_of = _batch_evaluator(f, executor, chunksize)
 
         def evaluate(X: NDArray[np.float64]) -> list[float]:
-            values = np.asarray(values_of(list(X)), dtype=np.float64)
+            values = np.asarray(values_of(list(X)), dtype=np.float64).reshape(-1)
+            _check_values("optimize: f", values, len(X))
             return self._reward(values).tolist()
 
         # One iteration of the library's run loop per step: ask, evaluate, tell.
@@ -321,6 +323,24 @@ class Optimizer:
         return (
             f"Optimizer(algo={self.algo!r}, seed={self.seed}, maximize={self.maximize}, "
             f"evaluations={self._run.evaluations()}, stop={self.stop()})"
+        )
+
+
+def _check_values(what: str, values: NDArray[np.float64], n: int) -> None:
+    """One finite value per point of a batch of n, or a ValueError in the
+    caller's terms (the library sees rewards, the negated values of a
+    minimisation, and would name them so)."""
+    if len(values) != n:
+        raise ValueError(
+            f"{what}: {len(values)} values for a batch of {n} points; "
+            "give one objective value per asked point"
+        )
+    bad = np.flatnonzero(~np.isfinite(values))
+    if bad.size:
+        i = int(bad[0])
+        raise ValueError(
+            f"{what}: the value of point {i} is {values[i]}; every objective "
+            f"value must be a finite number ({bad.size} of {len(values)} are not)"
         )
 
 
