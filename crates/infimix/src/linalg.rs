@@ -298,7 +298,15 @@ pub fn packed_column_start(j: usize, d: usize) -> usize {
 /// per thread (no allocation once it has grown to d (d + 1) / 2) and copied to
 /// the column packing that [`lower_packed_sq_norm`] reads. With AVX the loop is
 /// compiled for AVX and chosen at run time, as in [`lower_packed_sq_norm`].
+///
+/// Below d = 16 the entries are computed one by one, column by column, straight
+/// into `out` (the same sums in the same order, so the same bits): there the
+/// chains are short, and the scratch buffer's bookkeeping would cost more than
+/// it saves in the inversion after every move of a point.
 pub fn invert_lower_packed(l: &[f64], d: usize, out: &mut [f64]) {
+    if d < 16 {
+        return invert_columns(l, d, out);
+    }
     thread_local! {
         static ROWS: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
     }
@@ -336,6 +344,23 @@ fn invert_rows_in(l: &[f64], d: usize, rows: &mut [f64]) {
             *s = -*s / l_ii;
         }
         sums[i] = 1.0 / l_ii;
+    }
+}
+
+/// [`invert_lower_packed`] entry by entry: column j of M by forward
+/// substitution, M_jj = 1 / L_jj, M_ij = -(sum_{k=j..i-1} L_ik M_kj) / L_ii.
+fn invert_columns(l: &[f64], d: usize, out: &mut [f64]) {
+    for j in 0..d {
+        let start = packed_column_start(j, d);
+        let col = &mut out[start..start + d - j];
+        col[0] = 1.0 / l[j * d + j];
+        for i in j + 1..d {
+            let mut s = 0.0;
+            for k in j..i {
+                s += l[i * d + k] * col[k - j];
+            }
+            col[i - j] = -s / l[i * d + i];
+        }
     }
 }
 
@@ -532,29 +557,24 @@ mod tests {
         }
     }
 
-    /// The entry-by-entry inversion, column by column (what `invert_lower_packed`
-    /// computed before it was vectorised): the same bits, for every d.
+    /// The row-by-row inversion (from d = 16) has the bits of the entry-by-entry
+    /// one, column by column (below 16, and what `invert_lower_packed` computed
+    /// before it was vectorised).
     #[test]
     fn packed_inverse_has_the_bits_of_the_entrywise_dot_products() {
-        for d in [1, 2, 3, 5, 8, 17, 40] {
+        for d in [1, 2, 3, 5, 8, 15, 16, 17, 40] {
             let c = Cholesky::from_matrix(&spd(d, 5 + d as u64)).unwrap();
             let l = c.as_slice();
             let mut reference = vec![0.0; d * (d + 1) / 2];
-            for j in 0..d {
-                let start = packed_column_start(j, d);
-                let col = &mut reference[start..start + d - j];
-                col[0] = 1.0 / l[j * d + j];
-                for i in j + 1..d {
-                    let mut s = 0.0;
-                    for k in j..i {
-                        s += l[i * d + k] * col[k - j];
-                    }
-                    col[i - j] = -s / l[i * d + i];
-                }
-            }
+            invert_columns(l, d, &mut reference);
+            let mut rows = vec![0.0; d * (d + 1) / 2];
+            invert_rows(l, d, &mut rows);
+            let mut by_rows = vec![f64::NAN; d * (d + 1) / 2];
+            scatter_rows_to_columns(&rows, d, &mut by_rows);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&by_rows), bits(&reference), "d = {d}");
             let mut m = vec![f64::NAN; d * (d + 1) / 2];
             invert_lower_packed(l, d, &mut m);
-            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
             assert_eq!(bits(&m), bits(&reference), "d = {d}");
         }
     }
