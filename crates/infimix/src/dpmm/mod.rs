@@ -86,14 +86,19 @@ const REPEATED_ROWS_WARN: f64 = 0.05;
 /// posterior prefers many small clusters of repeats (100 rows of three
 /// Gaussians each repeated 5 times: 32 clusters). Coordinates on a lattice are
 /// left out of the comparison, because the fits dequantise them
-/// ([`crate::niw::resolution`]), and so are constant ones. A warning that says what to do when at least 5%
-/// of the rows of positive weight repeat an earlier one in the other
-/// coordinates, `None` otherwise (and when every coordinate is on a lattice).
-/// Rows are compared by a 64-bit hash of their values (a collision, about
-/// n^2 / 2^65, can only raise the count), in O(n d) time and 8 bytes a row.
+/// ([`crate::niw::resolution`]), and so are constant ones. A warning that says
+/// what to do when at least 5% of the rows of positive weight repeat an earlier
+/// one in the other coordinates, `None` otherwise (also when every coordinate is
+/// on a lattice or constant, and when `weights` has not one entry per row: the
+/// fit reports that). Rows are compared by a 64-bit hash of their values (a
+/// collision, about n^2 / 2^65, can only raise the count); the lattice test sorts
+/// each column, so O(n d log n) time and a set of n hashes.
 pub fn repeated_rows_warning(data: &[f64], d: usize, weights: Option<&[f64]>) -> Option<String> {
     use std::hash::{BuildHasher, Hasher};
     let n = data.len().checked_div(d)?;
+    if weights.is_some_and(|w| w.len() != n) {
+        return None;
+    }
     // Constant coordinates (resolution 0 too) tie every row and say nothing.
     let constant = |j: usize| (1..n).all(|i| data[i * d + j] == data[j]);
     let continuous: Vec<usize> = crate::niw::resolution(data, d)
@@ -210,7 +215,8 @@ mod tests {
             .map(|k| if k % 2 == 0 { 4.5 } else { (k % 7) as f64 })
             .collect();
         assert_eq!(repeated_rows_warning(&flat, d, None), None);
-        // No rows, no warning.
+        // No rows, no warning; weights of the wrong length are the fit's to report.
         assert_eq!(repeated_rows_warning(&[], d, None), None);
+        assert_eq!(repeated_rows_warning(&data, d, Some(&[1.0; 3])), None);
     }
 }
