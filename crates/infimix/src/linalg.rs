@@ -256,15 +256,32 @@ pub fn forward_solve_sq_norm(l: &[f64], d: usize, x: &[f64], y: &mut [f64]) -> f
 /// second buffer is needed.
 #[inline]
 pub fn forward_solve_sq_norm_in_place(l: &[f64], d: usize, y: &mut [f64]) -> f64 {
-    let mut sq = 0.0;
-    for i in 0..d {
-        let row = &l[i * d..i * d + i];
-        let mut s = y[i];
-        for (a, b) in row.iter().zip(y.iter()) {
+    forward_solve_rows(l, d, y, |x_i, row, solved| {
+        let mut s = x_i;
+        for (a, b) in row.iter().zip(solved) {
             s -= a * b;
         }
-        let yi = s / l[i * d + i];
-        y[i] = yi;
+        s
+    })
+}
+
+/// The forward substitution of [`forward_solve_sq_norm_in_place`] and
+/// [`forward_solve_sq_norm_lanes`]: row by row, y_i = reduce(x_i, L_i,0..i,
+/// y_0..i) / L_ii, where `reduce` gives x_i - sum_{k<i} L_ik y_k in an order of
+/// its own (the order is the only difference between the two); returns ||y||^2,
+/// summed in the order i = 0, 1, ....
+#[inline(always)]
+fn forward_solve_rows(
+    l: &[f64],
+    d: usize,
+    y: &mut [f64],
+    reduce: impl Fn(f64, &[f64], &[f64]) -> f64,
+) -> f64 {
+    let mut sq = 0.0;
+    for i in 0..d {
+        let (solved, rest) = y.split_at_mut(i);
+        let yi = reduce(rest[0], &l[i * d..i * d + i], solved) / l[i * d + i];
+        rest[0] = yi;
         sq += yi * yi;
     }
     sq
@@ -410,46 +427,35 @@ fn lower_packed_sq_norm_in(m: &[f64], r: &[f64], y: &mut [f64]) -> f64 {
 }
 
 avx_dispatch! {
-    /// ||L^{-1} r||^2 by forward substitution, for L lower triangular (row-major
-    /// d x d, as in [`Cholesky`]); `y` is scratch of length d = r.len() (it holds
-    /// L^{-1} r after the call).
-    ///
-    /// y_i = (r_i - sum_{k<i} L_ik y_k) / L_ii, each row's sum taken in four
-    /// interleaved partial sums (k mod 4), then added pairwise, so that it
-    /// vectorises; the bits differ from the product with the packed inverse
-    /// ([`lower_packed_sq_norm`]) in the last places. O(d^2), and no inverse to
-    /// keep: what the cluster caches use in high dimension, where inverting the
-    /// factor after each change (O(d^3)) costs more than every predictive it saves
-    /// (see `niw::cache`). With AVX the loop is compiled for AVX and chosen at run
-    /// time (the same operations in the same order: the same bits on every machine).
-    pub fn lower_solve_sq_norm(l: &[f64], r: &[f64], y: &mut [f64]) -> f64 = lower_solve_sq_norm_in
+    /// [`forward_solve_sq_norm`] (solves L y = x into `y`, returns ||y||^2) with
+    /// each row's sum taken in four interleaved partial sums (k mod 4), added
+    /// pairwise, so that it vectorises: the same solve, with other bits in the
+    /// last places. For the callers whose bits are not fixed by earlier results:
+    /// the cluster caches in high dimension, which solve instead of refreshing
+    /// their inverse after each change (see `niw::cache`). With AVX the loop is
+    /// compiled for AVX and chosen at run time.
+    pub fn forward_solve_sq_norm_lanes(l: &[f64], d: usize, x: &[f64], y: &mut [f64]) -> f64 = forward_solve_sq_norm_lanes_in
 }
 
-/// The loop of [`lower_solve_sq_norm`], inlined into each compiled variant.
+/// The loop of [`forward_solve_sq_norm_lanes`], inlined into each compiled variant.
 #[inline(always)]
-fn lower_solve_sq_norm_in(l: &[f64], r: &[f64], y: &mut [f64]) -> f64 {
-    let d = r.len();
-    let y = &mut y[..d];
-    let mut q = 0.0;
-    for i in 0..d {
-        let row = &l[i * d..i * d + i];
+fn forward_solve_sq_norm_lanes_in(l: &[f64], d: usize, x: &[f64], y: &mut [f64]) -> f64 {
+    y[..d].copy_from_slice(&x[..d]);
+    forward_solve_rows(l, d, y, |x_i, row, solved| {
         let mut s = [0.0f64; 4];
-        let (head, tail) = (row.chunks_exact(4), &y[..i]);
+        let head = row.chunks_exact(4);
         let rem = head.remainder();
-        for (lc, yc) in head.zip(tail.chunks_exact(4)) {
+        for (lc, yc) in head.zip(solved.chunks_exact(4)) {
             for lane in 0..4 {
                 s[lane] += lc[lane] * yc[lane];
             }
         }
         let mut t = 0.0;
-        for (a, b) in rem.iter().zip(&tail[i - rem.len()..]) {
+        for (a, b) in rem.iter().zip(&solved[solved.len() - rem.len()..]) {
             t += a * b;
         }
-        let yi = (r[i] - ((s[0] + s[1]) + (s[2] + s[3]) + t)) / l[i * d + i];
-        y[i] = yi;
-        q += yi * yi;
-    }
-    q
+        x_i - ((s[0] + s[1]) + (s[2] + s[3]) + t)
+    })
 }
 
 /// 2 sum_i ln L_ii for a factor stored as in [`Cholesky`].
@@ -547,7 +553,7 @@ mod tests {
             let r: Vec<f64> = (0..d).map(|i| ((i * 7 % 5) as f64 - 2.0) * 0.9).collect();
             let (mut y, mut z) = (vec![0.0; d], vec![0.0; d]);
             let by_inverse = lower_packed_sq_norm(&m, &r, &mut y);
-            let by_solve = lower_solve_sq_norm(c.as_slice(), &r, &mut z);
+            let by_solve = forward_solve_sq_norm_lanes(c.as_slice(), d, &r, &mut z);
             assert_relative_eq!(by_solve, by_inverse, max_relative = 1e-12);
             // z is L^{-1} r: L z = r.
             let lz = c.l_matrix() * DMatrix::from_column_slice(d, 1, &z);

@@ -115,7 +115,7 @@ const JOIN_CACHE: usize = 8;
 /// The dimension from which a cache refreshes its L^{-1} only when asked
 /// ([`ClusterCache::refresh_inverse`]), not after every change. Until then its
 /// predictive's quadratic form is a forward substitution with L
-/// ([`crate::linalg::lower_solve_sq_norm`], O(d^2)) instead of the product with
+/// ([`crate::linalg::forward_solve_sq_norm_lanes`], O(d^2)) instead of the product with
 /// the inverse, whose refresh costs O(d^3): at d = 128 the refreshes were most
 /// of a Gibbs fit's time, because every point that a restricted scan of
 /// split-merge or the start seats changes a cluster, and is followed by one

@@ -39,7 +39,7 @@ impl ClusterCache {
     /// the product with the inverse ([`crate::linalg::lower_packed_sq_norm`]) or,
     /// when that is out of date (only from d =
     /// [`LAZY_INVERSE_FROM_D`](super::LAZY_INVERSE_FROM_D) on), by forward
-    /// substitution with L ([`crate::linalg::lower_solve_sq_norm`]).
+    /// substitution with L ([`crate::linalg::forward_solve_sq_norm_lanes`]).
     #[inline(never)]
     fn quad_general(&self, x: &[f64], diff: &mut [f64], work: &mut [f64]) -> f64 {
         let (d, mu) = (self.d, &self.mu_n[..]);
@@ -48,7 +48,7 @@ impl ClusterCache {
             *r = xj - mj;
         }
         if self.inv_stale {
-            crate::linalg::lower_solve_sq_norm(&self.chol, diff, work)
+            crate::linalg::forward_solve_sq_norm_lanes(&self.chol, d, diff, work)
         } else {
             crate::linalg::lower_packed_sq_norm(&self.inv_l, diff, work)
         }
